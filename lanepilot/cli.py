@@ -1,5 +1,150 @@
-"""Command-line entry point."""
+"""The ``lanepilot`` command: thin argument parsing over config, launcher and tools.
+
+Names are chosen so they cannot be confused: ``--profile`` is a deployment (single-board, two-board,
+sim), ``--camera`` a camera profile, ``--protocol`` a wire format, ``--preset`` a set of algorithm values.
+"""
+
+from __future__ import annotations
+
+import argparse
+import getpass
+import logging
+import socket
+import sys
+from pathlib import Path
+from typing import Any
+
+from lanepilot.config import ConfigError, available, dumps_toml, load_config, parse_override
+from lanepilot.lifecycle import setup_logging
+
+log = logging.getLogger("lanepilot")
+
+PROFILES = {"single-board": "single", "two-board": None}
 
 
-def main() -> int:
+def _config_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="TOML config file (a section per stage)")
+    parser.add_argument("--preset", help=f"algorithm values: {', '.join(available('preset'))}")
+    parser.add_argument("--camera", help=f"camera profile: {', '.join(available('camera'))} or a .toml file")
+    parser.add_argument("--vehicle", help="vehicle name in the bus keys (lanepilot/<vehicle>/...)")
+    parser.add_argument("--source", help="synthetic | picamera | camera:N | video file(s) | image folder/glob")
+    parser.add_argument("--serial", metavar="PORT", help="serial port or pyserial URL (default: a virtual port)")
+    parser.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
+    parser.add_argument("--fps", type=float, help="pace the source at this rate")
+    parser.add_argument("--max-rate", action="store_true", default=None, help="do not pace the source")
+    parser.add_argument("--loop", action="store_true", default=None, help="loop a video or image folder")
+    parser.add_argument("--frames", type=int, help="stop after this many frames")
+    parser.add_argument("--topology", choices=("router", "peer"), help="Zenoh topology on the board")
+    parser.add_argument("--router", metavar="ENDPOINT", help="the board hub's Zenoh endpoint")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override any config key (repeatable)")
+
+
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
+    flags: dict[str, Any] = {}
+
+    def put(section: str, key: str, value: Any) -> None:
+        if value is not None:
+            flags.setdefault(section, {})[key] = value
+
+    if args.vehicle:
+        flags["vehicle"] = args.vehicle
+    put("capture", "source", args.source)
+    put("capture", "fps", args.fps)
+    put("capture", "max_rate", args.max_rate)
+    put("capture", "loop", args.loop)
+    put("capture", "max_frames", args.frames)
+    put("serial", "port", args.serial)
+    put("serial", "protocol", args.protocol)
+    put("bus", "topology", args.topology)
+    put("bus", "router_endpoint", args.router)
+    if getattr(args, "armed", False):
+        put("serial", "armed", True)
+    for text in args.set:
+        section, key, value = parse_override(text)
+        put(section, key, value)
+    return flags
+
+
+def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    return load_config(args.config, preset=args.preset, camera=args.camera, overrides=_overrides(args))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from lanepilot.launcher import Launcher
+
+    board = PROFILES.get(args.profile)
+    if board is None:
+        raise ConfigError(f"--profile {args.profile}: not available in this version (use single-board)")
+    config = _load(args)
+    if config.serial.port and not config.serial.armed:
+        log.warning("real serial port %s: the car starts DISARMED; run `lanepilot arm` to drive",
+                    config.serial.port)
+    return Launcher(config, board=board, trace=args.trace, status=not args.quiet).run()
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    sys.stdout.write(dumps_toml(_load(args)))
     return 0
+
+
+def cmd_control(args: argparse.Namespace) -> int:
+    from lanepilot.launcher import publish_control
+
+    config = _load(args)
+    origin = f"{getpass.getuser()}@{socket.gethostname()}"
+    publish_control(config, args.command_name, origin)
+    log.info("%s sent to %s", args.command_name, config.vehicle)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lanepilot", description="Real-time lane keeping: Pi vision, Arduino PID.")
+    parser.add_argument("--log-level", default=None, help="DEBUG, INFO, WARNING")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run the pipeline on this board")
+    _config_flags(run)
+    run.add_argument("--profile", default="single-board", choices=sorted(PROFILES), help="deployment")
+    run.add_argument("--armed", action="store_true", help="drive at once on a real serial port")
+    run.add_argument("--trace", type=Path, help="write a JSON line per frame to this file")
+    run.add_argument("--quiet", action="store_true", help="no status line")
+    run.set_defaults(func=cmd_run)
+
+    config = sub.add_parser("config", help="print the effective config")
+    _config_flags(config)
+    config.set_defaults(func=cmd_config)
+
+    for name, text in (("arm", "let a running car drive"), ("disarm", "stop driving (motors stop)"),
+                       ("stop", "emergency stop, latched until `lanepilot arm`")):
+        control = sub.add_parser(name, help=text)
+        _config_flags(control)
+        control.set_defaults(func=cmd_control, command_name="estop" if name == "stop" else name)
+
+    try:
+        from lanepilot.firmware_tool import register
+    except ImportError:
+        pass
+    else:
+        register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    setup_logging("lanepilot", args.log_level)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as error:
+        log.error("%s", error)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except RuntimeError as error:
+        log.error("%s", error)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

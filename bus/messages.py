@@ -1,0 +1,402 @@
+"""Typed, versioned bus messages and their binary codec.
+
+Every message is a fixed little-endian header, a fixed block of typed fields, and an optional trailing
+blob (pixels, segments, text). The layout of each type is declared once, in its ``SPEC``, so the codec,
+the recorder schema and the docs all read the same table. Fields are only ever added at the end with a
+new schema version; a field is never reused.
+
+A payload that does not decode (wrong magic, type, version or length) raises ``DecodeError``; the bus
+layer counts and drops it, so a stage never crashes on garbage.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+
+MAGIC = b"LP"
+SCHEMA_VERSION = 1
+
+STAGES: tuple[str, ...] = ("capture", "preprocess", "hough", "tracking", "serial")
+"""Pipeline order; a message carries one publish stamp per stage it has passed through."""
+
+_HEADER = struct.Struct("<2sBBQqq" + "q" * len(STAGES))
+HEADER_SIZE = _HEADER.size
+
+
+class DecodeError(ValueError):
+    """A payload that is not a valid message of the expected type and version."""
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    name: str
+    fmt: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """The wire layout of one message type: the one place it is described."""
+
+    type_id: int
+    name: str
+    version: int
+    fields: tuple[FieldSpec, ...]
+    blob: str | None = None
+    blob_doc: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_struct", struct.Struct("<" + "".join(f.fmt for f in self.fields)))
+
+    @property
+    def body(self) -> struct.Struct:
+        return self._struct  # type: ignore[attr-defined]
+
+    def describe(self) -> dict[str, Any]:
+        """A self-describing schema a recorder can store next to the data."""
+        return {
+            "name": self.name,
+            "type_id": self.type_id,
+            "version": self.version,
+            "encoding": "lanepilot-struct-v1 little-endian",
+            "header": [
+                ("magic", "2s", "b'LP'"),
+                ("type_id", "B", "message type"),
+                ("version", "B", "schema version"),
+                ("frame_id", "Q", "id given by capture, carried down the pipeline"),
+                ("capture_ns", "q", "CLOCK_MONOTONIC ns when capture read the frame"),
+                ("publish_ns", "q", "CLOCK_MONOTONIC ns when this message was published"),
+            ]
+            + [(f"stamp_{s}", "q", f"publish ns at the {s} stage, 0 if not passed") for s in STAGES],
+            "fields": [(f.name, f.fmt, f.doc) for f in self.fields],
+            "blob": {"name": self.blob, "doc": self.blob_doc} if self.blob else None,
+        }
+
+
+@dataclass
+class Header:
+    frame_id: int = 0
+    capture_ns: int = 0
+    publish_ns: int = 0
+    stamps: list[int] = field(default_factory=lambda: [0] * len(STAGES))
+
+    def derive(self) -> Header:
+        """A copy for the next stage's message: same frame and capture time, stamps carried on."""
+        return Header(self.frame_id, self.capture_ns, 0, list(self.stamps))
+
+
+M = TypeVar("M", bound="Message")
+
+
+@dataclass
+class Message:
+    """Base of every bus message. Subclasses declare ``SPEC`` and matching dataclass fields."""
+
+    SPEC: ClassVar[MessageSpec]
+    header: Header = field(default_factory=Header)
+
+    def encode(self) -> bytes:
+        spec = self.SPEC
+        h = self.header
+        head = _HEADER.pack(MAGIC, spec.type_id, spec.version, h.frame_id, h.capture_ns, h.publish_ns,
+                            *h.stamps)
+        values = [_to_wire(getattr(self, f.name), f.fmt) for f in spec.fields]
+        body = spec.body.pack(*values)
+        if spec.blob is None:
+            return head + body
+        return b"".join((head, body, _blob_bytes(getattr(self, spec.blob))))
+
+    @classmethod
+    def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
+        spec = cls.SPEC
+        view = memoryview(payload)
+        fixed = HEADER_SIZE + spec.body.size
+        if len(view) < fixed:
+            raise DecodeError(f"{spec.name}: {len(view)} bytes, expected at least {fixed}")
+        magic, type_id, version, frame_id, capture_ns, publish_ns, *stamps = _HEADER.unpack_from(view)
+        if magic != MAGIC:
+            raise DecodeError(f"{spec.name}: bad magic {bytes(magic)!r}")
+        if type_id != spec.type_id:
+            raise DecodeError(f"{spec.name}: type id {type_id}, expected {spec.type_id}")
+        if version != spec.version:
+            raise DecodeError(f"{spec.name}: schema version {version}, expected {spec.version}")
+        if spec.blob is None and len(view) != fixed:
+            raise DecodeError(f"{spec.name}: {len(view)} bytes, expected {fixed}")
+        values = spec.body.unpack_from(view, HEADER_SIZE)
+        kwargs: dict[str, Any] = {f.name: _from_wire(v, f.fmt) for f, v in zip(spec.fields, values, strict=True)}
+        if spec.blob is not None:
+            kwargs[spec.blob] = bytes(view[fixed:])
+        msg = cls(header=Header(frame_id, capture_ns, publish_ns, list(stamps)), **kwargs)
+        msg.validate()
+        return msg
+
+    def validate(self) -> None:
+        """Type-specific consistency checks after decoding; raise DecodeError."""
+
+
+def _to_wire(value: Any, fmt: str) -> Any:
+    if fmt == "d":
+        return math.nan if value is None else float(value)
+    if fmt == "?":
+        return bool(value)
+    return int(value)
+
+
+def _from_wire(value: Any, fmt: str) -> Any:
+    if fmt == "d":
+        return None if math.isnan(value) else value
+    return value
+
+
+def _blob_bytes(value: Any) -> bytes:
+    if isinstance(value, np.ndarray):
+        return value.tobytes()
+    return bytes(value)
+
+
+def _lane_fields(side: str) -> tuple[FieldSpec, ...]:
+    return (
+        FieldSpec(f"{side}_slope", "d", f"{side} lane: y = slope*x + intercept, image px, NaN if none"),
+        FieldSpec(f"{side}_intercept", "d", f"{side} lane intercept, NaN if none"),
+    )
+
+
+_GEOMETRY = (
+    FieldSpec("width", "H", "image width, px"),
+    FieldSpec("height", "H", "image height, px"),
+)
+_TRUTH = (
+    FieldSpec("truth_center", "d", "true lane centre as a fraction of the width (synthetic sources), NaN if unknown"),
+    FieldSpec("truth_row", "d", "row of truth_center as a fraction of the height, NaN if unknown"),
+)
+
+
+@dataclass
+class Frame(Message):
+    """A camera frame at the working size, as raw pixels."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        1, "Frame", 1,
+        _GEOMETRY + (FieldSpec("channels", "B", "1 = gray, 3 = BGR"),) + _TRUTH,
+        blob="pixels", blob_doc="uint8 pixels, row-major, height*width*channels bytes",
+    )
+    width: int = 0
+    height: int = 0
+    channels: int = 3
+    truth_center: float | None = None
+    truth_row: float | None = None
+    pixels: bytes = b""
+
+    def validate(self) -> None:
+        if self.channels not in (1, 3):
+            raise DecodeError(f"Frame: channels {self.channels}")
+        if len(self.pixels) != self.width * self.height * self.channels or self.width == 0:
+            raise DecodeError(f"Frame: {len(self.pixels)} pixel bytes for {self.width}x{self.height}x{self.channels}")
+
+    def image(self) -> np.ndarray:
+        shape = (self.height, self.width) if self.channels == 1 else (self.height, self.width, self.channels)
+        return np.frombuffer(self.pixels, dtype=np.uint8).reshape(shape)
+
+
+EDGES_RAW = 0
+EDGES_PACKED = 1
+
+
+@dataclass
+class Edges(Message):
+    """The masked Canny edge map. Raw bytes on one board; bit-packed (8x smaller) across a network."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        2, "Edges", 1,
+        _GEOMETRY + (
+            FieldSpec("roi_top", "H", "first row of the region of interest"),
+            FieldSpec("encoding", "B", "0 = raw uint8 0/255, 1 = numpy.packbits of (pixel > 0)"),
+        ) + _TRUTH,
+        blob="data", blob_doc="edge pixels in the given encoding",
+    )
+    width: int = 0
+    height: int = 0
+    roi_top: int = 0
+    encoding: int = EDGES_RAW
+    truth_center: float | None = None
+    truth_row: float | None = None
+    data: bytes = b""
+
+    def validate(self) -> None:
+        n = self.width * self.height
+        expected = {EDGES_RAW: n, EDGES_PACKED: (n + 7) // 8}.get(self.encoding)
+        if expected is None or len(self.data) != expected or n == 0:
+            raise DecodeError(f"Edges: {len(self.data)} bytes, encoding {self.encoding}, {self.width}x{self.height}")
+
+    @classmethod
+    def pack(cls, edges: np.ndarray, encoding: int, **kwargs: Any) -> Edges:
+        height, width = edges.shape
+        data = edges if encoding == EDGES_RAW else np.packbits(edges > 0)
+        return cls(width=width, height=height, encoding=encoding, data=_blob_bytes(data), **kwargs)
+
+    def image(self) -> np.ndarray:
+        if self.encoding == EDGES_RAW:
+            return np.frombuffer(self.data, dtype=np.uint8).reshape(self.height, self.width)
+        bits = np.unpackbits(np.frombuffer(self.data, dtype=np.uint8), count=self.width * self.height)
+        return (bits * np.uint8(255)).reshape(self.height, self.width)
+
+
+@dataclass
+class Lanes(Message):
+    """Hough's averaged left and right lanes, with the raw segment counts (and segments, for viewers)."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        3, "Lanes", 1,
+        _GEOMETRY + (FieldSpec("roi_top", "H", "first row of the region of interest"),)
+        + _lane_fields("left") + _lane_fields("right") + (
+            FieldSpec("n_segments", "H", "raw Hough segments"),
+            FieldSpec("n_left", "H", "segments classified left"),
+            FieldSpec("n_right", "H", "segments classified right"),
+        ) + _TRUTH,
+        blob="segments", blob_doc="int16 (N, 4) x1 y1 x2 y2 of the raw segments, possibly empty",
+    )
+    width: int = 0
+    height: int = 0
+    roi_top: int = 0
+    left_slope: float | None = None
+    left_intercept: float | None = None
+    right_slope: float | None = None
+    right_intercept: float | None = None
+    n_segments: int = 0
+    n_left: int = 0
+    n_right: int = 0
+    truth_center: float | None = None
+    truth_row: float | None = None
+    segments: bytes = b""
+
+    def validate(self) -> None:
+        if len(self.segments) % 8 or self.width == 0:
+            raise DecodeError(f"Lanes: {len(self.segments)} segment bytes, width {self.width}")
+
+
+SMOOTHINGS: tuple[str, ...] = ("none", "paa", "kalman")
+SIDE_STATUSES: tuple[str, ...] = ("lost", "measured", "predicted", "rejected", "inferred")
+
+
+@dataclass
+class Steering(Message):
+    """Tracking's decision: the tracked lanes, all three smoothed positions, and which one drives."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        4, "Steering", 1,
+        _GEOMETRY + (FieldSpec("roi_top", "H", "row where the position is measured"),)
+        + _lane_fields("left") + _lane_fields("right") + (
+            FieldSpec("left_status", "B", "index into SIDE_STATUSES"),
+            FieldSpec("right_status", "B", "index into SIDE_STATUSES"),
+            FieldSpec("lane_width", "d", "recent lane width at roi_top, px, NaN if unknown"),
+            FieldSpec("position_raw", "d", "midpoint of the two lanes at roi_top, px, NaN if none"),
+            FieldSpec("position_paa", "d", "past accumulated average of the position, px"),
+            FieldSpec("position_kalman", "d", "Kalman-filtered position, px"),
+            FieldSpec("smoothing", "B", "index into SMOOTHINGS: which position drives"),
+            FieldSpec("position", "d", "the driving position, px, NaN when stopped"),
+            FieldSpec("stop", "?", "true: command the motors to stop"),
+        ) + _TRUTH,
+    )
+    width: int = 0
+    height: int = 0
+    roi_top: int = 0
+    left_slope: float | None = None
+    left_intercept: float | None = None
+    right_slope: float | None = None
+    right_intercept: float | None = None
+    left_status: int = 0
+    right_status: int = 0
+    lane_width: float | None = None
+    position_raw: float | None = None
+    position_paa: float | None = None
+    position_kalman: float | None = None
+    smoothing: int = 2
+    position: float | None = None
+    stop: bool = True
+    truth_center: float | None = None
+    truth_row: float | None = None
+
+    def validate(self) -> None:
+        if self.smoothing >= len(SMOOTHINGS) or max(self.left_status, self.right_status) >= len(SIDE_STATUSES):
+            raise DecodeError("Steering: enum out of range")
+        if self.width == 0:
+            raise DecodeError("Steering: width 0")
+
+
+DECISION_REASONS: tuple[str, ...] = (
+    "change", "keepalive", "unchanged", "stop", "stale", "disarmed", "estop", "port_down", "exit",
+)
+
+
+@dataclass
+class SerialDecision(Message):
+    """What the serial stage did with one frame: the value, and whether it went out on the wire."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        5, "SerialDecision", 1,
+        (
+            FieldSpec("value", "B", "steering value 0..99 (0 = stop)"),
+            FieldSpec("sent", "?", "true if bytes were written, false if suppressed"),
+            FieldSpec("reason", "B", "index into DECISION_REASONS"),
+            FieldSpec("armed", "?", "the stage was armed"),
+            FieldSpec("write_ns", "q", "CLOCK_MONOTONIC ns when the write finished (or the decision)"),
+        ) + _TRUTH,
+    )
+    value: int = 0
+    sent: bool = False
+    reason: int = 0
+    armed: bool = False
+    write_ns: int = 0
+    truth_center: float | None = None
+    truth_row: float | None = None
+
+    def validate(self) -> None:
+        if self.value > 99 or self.reason >= len(DECISION_REASONS):
+            raise DecodeError(f"SerialDecision: value {self.value}, reason {self.reason}")
+
+
+CONTROL_COMMANDS: tuple[str, ...] = ("arm", "disarm", "estop")
+
+
+@dataclass
+class Control(Message):
+    """An operator command to the serial stage: arm, disarm, or emergency stop (latched until armed)."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        6, "Control", 1,
+        (FieldSpec("command", "B", "index into CONTROL_COMMANDS"),),
+        blob="origin", blob_doc="utf-8: who sent it (host, user, tool)",
+    )
+    command: int = 0
+    origin: bytes = b""
+
+    def validate(self) -> None:
+        if self.command >= len(CONTROL_COMMANDS):
+            raise DecodeError(f"Control: command {self.command}")
+
+
+@dataclass
+class Stats(Message):
+    """A stage's once-a-second health report, as JSON (counters change more often than schemas)."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        7, "Stats", 1, (), blob="json", blob_doc="utf-8 JSON object: stage, pid, fps, counters, drops",
+    )
+    json: bytes = b"{}"
+
+
+MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats)
+
+
+def schemas() -> list[dict[str, Any]]:
+    """Every message layout, for recorders and docs."""
+    return [m.SPEC.describe() for m in MESSAGE_TYPES]
+
+
+def field_names(cls: type[Message]) -> list[str]:
+    return [f.name for f in fields(cls) if f.name != "header"]

@@ -1,0 +1,67 @@
+"""The topic table: every topic declared once, with its type, rate, staleness and delivery policy.
+
+Stages, the launcher's status line, health monitors and the perf suite all read this table, so a rate
+or a policy is never restated elsewhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from lanepilot.bus.messages import Control, Edges, Frame, Lanes, Message, SerialDecision, Stats, Steering
+
+KEY_ROOT = "lanepilot"
+
+
+class Delivery(Enum):
+    """How a topic behaves under congestion.
+
+    LATEST: frames and per-frame products. Drop when congested; a slow consumer sees the newest only.
+    COMMAND: small control messages. Express (no batching) and reliable; blocking is allowed toward
+    local subscribers only (a remote link is downgraded to drop at the router, see deploy configs), so
+    a slow remote link never stalls tracking.
+    """
+
+    LATEST = "latest"
+    COMMAND = "command"
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    suffix: str
+    message: type[Message]
+    rate_hz: float
+    delivery: Delivery
+    stale_s: float | None = None
+    """Staleness timeout; default max(5 periods, 150 ms)."""
+
+    def key(self, vehicle: str) -> str:
+        return f"{KEY_ROOT}/{vehicle}/{self.suffix}"
+
+    @property
+    def stale_timeout_s(self) -> float:
+        if self.stale_s is not None:
+            return self.stale_s
+        return max(5.0 / self.rate_hz, 0.150) if self.rate_hz > 0 else float("inf")
+
+
+FRAMES = Topic("frames", "camera/frame", Frame, 30.0, Delivery.LATEST)
+EDGES = Topic("edges", "preprocess/edges", Edges, 30.0, Delivery.LATEST)
+LANES = Topic("lanes", "hough/lanes", Lanes, 30.0, Delivery.LATEST)
+STEERING = Topic("steering", "tracking/steering", Steering, 30.0, Delivery.COMMAND)
+DECISIONS = Topic("decisions", "serial/decision", SerialDecision, 30.0, Delivery.LATEST)
+CONTROL = Topic("control", "control/command", Control, 0.0, Delivery.COMMAND)
+STATS = Topic("stats", "stats/*", Stats, 1.0, Delivery.LATEST)
+
+TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS)}
+
+
+def stats_key(vehicle: str, stage: str) -> str:
+    return f"{KEY_ROOT}/{vehicle}/stats/{stage}"
+
+
+def alive_key(vehicle: str, process: str) -> str:
+    """Liveliness token key: held by each running process, watched by the launcher and monitors."""
+    return f"{KEY_ROOT}/{vehicle}/alive/{process}"

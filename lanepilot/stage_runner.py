@@ -1,0 +1,64 @@
+"""The thin process shell every stage shares: arguments, config, session, one-line errors.
+
+Each stage module exposes ``main()``, which calls ``run_stage`` with its own loop. The loop gets the
+validated config, a ``StageNode`` on an open Zenoh session and the stop flag; it never parses
+arguments or opens sessions itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from collections.abc import Callable
+from pathlib import Path
+
+from lanepilot.bus.node import StageNode
+from lanepilot.bus.session import open_stage_session
+from lanepilot.config import AppConfig, ConfigError, from_dict, load_config
+from lanepilot.lifecycle import StartupError, StopFlag, die_with_parent, setup_logging
+
+StageLoop = Callable[[AppConfig, StageNode, StopFlag], None]
+
+EXIT_STARTUP = 2
+
+log = logging.getLogger(__name__)
+
+
+def stage_arguments(stage: str) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=f"lanepilot-{stage}", description=f"lanepilot {stage} stage")
+    parser.add_argument("--config-json", type=Path, help="effective config written by the launcher")
+    parser.add_argument("--config", type=Path, help="a TOML config (when run by hand)")
+    parser.add_argument("--log-level", default=None)
+    return parser
+
+
+def load_stage_config(args: argparse.Namespace) -> AppConfig:
+    if args.config_json is not None:
+        try:
+            data = json.loads(args.config_json.read_text())
+        except (OSError, ValueError) as error:
+            raise ConfigError(f"{args.config_json}: cannot read the launcher's config: {error}") from None
+        return from_dict(data, origin=str(args.config_json))
+    return load_config(args.config)
+
+
+def run_stage(stage: str, loop: StageLoop, argv: list[str] | None = None) -> int:
+    args = stage_arguments(stage).parse_args(argv)
+    setup_logging(stage, args.log_level)
+    die_with_parent()
+    stop = StopFlag()
+    try:
+        config = load_stage_config(args)
+        with open_stage_session(config.bus) as session:
+            node = StageNode(session, config.vehicle, stage)
+            try:
+                loop(config, node, stop)
+            finally:
+                node.close()
+    except (StartupError, ConfigError) as error:
+        log.error("%s", error)
+        return EXIT_STARTUP
+    except KeyboardInterrupt:
+        return 0
+    return 0
