@@ -75,6 +75,7 @@ class RunMonitor:
         self._lock = threading.Lock()
         self._alive_changed = threading.Condition(self._lock)
         self._pending: collections.OrderedDict[int, Steering] = collections.OrderedDict()
+        self._pending_decisions: collections.OrderedDict[int, SerialDecision] = collections.OrderedDict()
         self._trace: IO[str] | None = trace_path.open("w") if trace_path else None
         self._subs = [
             session.liveliness().declare_subscriber(f"{KEY_ROOT}/{vehicle}/alive/*", self._on_alive,
@@ -120,9 +121,17 @@ class RunMonitor:
         except DecodeError:
             return
         with self._lock:
+            decision = self._pending_decisions.pop(msg.header.frame_id, None)
+            if decision is not None:
+                self._write_trace(msg, decision)
+                return
             self._pending[msg.header.frame_id] = msg
             while len(self._pending) > PENDING_FRAMES:
                 self._pending.popitem(last=False)
+
+    def _write_trace(self, steering: Steering | None, decision: SerialDecision) -> None:
+        if self._trace is not None:
+            self._trace.write(json.dumps(trace_record(steering, decision)) + "\n")
 
     def _on_decision(self, sample: zenoh.Sample) -> None:
         try:
@@ -135,7 +144,12 @@ class RunMonitor:
             self.latencies_ms.append((msg.write_ns - msg.header.capture_ns) / 1e6)
             if self._trace is not None:
                 steering = self._pending.pop(msg.header.frame_id, None)
-                self._trace.write(json.dumps(trace_record(steering, msg)) + "\n")
+                if steering is not None:
+                    self._write_trace(steering, msg)
+                    return
+                self._pending_decisions[msg.header.frame_id] = msg
+                while len(self._pending_decisions) > PENDING_FRAMES:
+                    self._write_trace(None, self._pending_decisions.popitem(last=False)[1])
 
     def snapshot(self) -> dict[str, Any]:
         with self._lock:
@@ -150,6 +164,9 @@ class RunMonitor:
         for sub in self._subs:
             sub.undeclare()
         with self._lock:
+            for decision in self._pending_decisions.values():
+                self._write_trace(None, decision)
+            self._pending_decisions.clear()
             if self._trace is not None:
                 self._trace.close()
                 self._trace = None

@@ -1,0 +1,23 @@
+"""Shared fixtures: where the shared lane data lives."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def lane_data_dir() -> Path:
+    env = os.environ.get("LANEPILOT_DATA")
+    return Path(env) if env else REPO.parent / "shared" / "data" / "lanes"
+
+
+@pytest.fixture
+def lane_data() -> Path:
+    path = lane_data_dir()
+    if not path.is_dir():
+        pytest.skip(f"lane data not found at {path} (set LANEPILOT_DATA)")
+    return path

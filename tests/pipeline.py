@@ -1,0 +1,188 @@
+"""Helpers for end-to-end tests: a test-owned pty, a lanepilot run in a subprocess, bus probes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import tty
+import uuid
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from lanepilot.bus.messages import Stats
+from lanepilot.bus.session import BusConfig, open_stage_session
+from lanepilot.stages.serial.protocol import Decoder
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class TestPty:
+    """A pty whose master the test reads; the slave is reached through a stable symlink."""
+
+    __test__ = False
+
+    def __init__(self, link: Path, protocol: str = "framed") -> None:
+        self.link = link
+        self.protocol = protocol
+        self.values: list[tuple[float, int]] = []
+        self.raw = bytearray()
+        self._lock = threading.Lock()
+        self.open()
+
+    def open(self) -> None:
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        name = os.ttyname(slave)
+        os.close(slave)
+        if self.link.is_symlink():
+            self.link.unlink()
+        self.link.symlink_to(name)
+        self.decoder = Decoder(self.protocol)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        import select
+
+        while not self._stop.is_set():
+            try:
+                ready, _, _ = select.select([self.master], [], [], 0.05)
+                if not ready:
+                    continue
+                data = os.read(self.master, 4096)
+            except OSError:
+                time.sleep(0.02)
+                continue
+            now = time.monotonic()
+            with self._lock:
+                self.raw.extend(data)
+                for value in self.decoder.feed(data):
+                    self.values.append((now, value))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(1)
+        try:
+            os.close(self.master)
+        except OSError:
+            pass
+        if self.link.is_symlink():
+            self.link.unlink()
+
+    def snapshot(self) -> list[tuple[float, int]]:
+        with self._lock:
+            return list(self.values)
+
+    def wait_for(self, predicate: Callable[[list[tuple[float, int]]], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate(self.snapshot()):
+                return True
+            time.sleep(0.05)
+        return predicate(self.snapshot())
+
+
+class Run:
+    """``lanepilot run`` as a subprocess on its own router port and vehicle name."""
+
+    def __init__(self, tmp: Path, *args: str, serial: TestPty | None = None) -> None:
+        self.port = free_port()
+        self.vehicle = f"t{uuid.uuid4().hex[:8]}"
+        self.trace = tmp / "trace.jsonl"
+        self.stderr_path = tmp / "stderr.log"
+        cmd = [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", "--vehicle", self.vehicle,
+               "--router", f"tcp/127.0.0.1:{self.port}", "--trace", str(self.trace), *args]
+        if serial is not None:
+            cmd += ["--serial", str(serial.link), "--armed", "--set", "serial.ready_timeout_s=0.1"]
+        env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp)}
+        self._stderr = self.stderr_path.open("wb")
+        self.proc = subprocess.Popen(cmd, stderr=self._stderr, stdout=subprocess.DEVNULL, env=env)
+
+    @property
+    def bus(self) -> BusConfig:
+        return BusConfig(router_endpoint=f"tcp/127.0.0.1:{self.port}")
+
+    def wait(self, timeout: float) -> int:
+        return self.proc.wait(timeout)
+
+    def stop(self, sig: int = signal.SIGTERM, timeout: float = 20) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        return self.wait(timeout)
+
+    def stderr(self) -> str:
+        if not self._stderr.closed:
+            self._stderr.flush()
+        return self.stderr_path.read_text(errors="replace")
+
+    def trace_records(self) -> list[dict[str, Any]]:
+        if not self.trace.exists():
+            return []
+        return [json.loads(line) for line in self.trace.read_text().splitlines() if line.strip()]
+
+    def wait_up(self, timeout: float = 60) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if "all " in self.stderr() and "stages up" in self.stderr():
+                return
+            if self.proc.poll() is not None:
+                raise AssertionError(f"lanepilot exited early ({self.proc.returncode}):\n{self.stderr()}")
+            time.sleep(0.1)
+        raise AssertionError(f"lanepilot did not come up:\n{self.stderr()}")
+
+    def children(self) -> dict[str, int]:
+        """Stage name -> pid, from /proc: direct children of the launcher."""
+        found: dict[str, int] = {}
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                stat = (entry / "stat").read_text()
+                cmdline = (entry / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid != self.proc.pid:
+                continue
+            for part in cmdline:
+                text = part.decode(errors="replace")
+                if text.startswith("lanepilot."):
+                    found[text.split(".")[-2] if text.endswith(".node") else text.split(".")[-1]] = int(entry.name)
+        return found
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(10)
+        self._stderr.close()
+
+
+class StatsProbe:
+    """Collects the stages' 1 Hz stats reports over the run's bus."""
+
+    def __init__(self, bus: BusConfig, vehicle: str) -> None:
+        self.latest: dict[str, dict[str, Any]] = {}
+        self.session = open_stage_session(bus)
+        self._sub = self.session.declare_subscriber(f"lanepilot/{vehicle}/stats/*", self._on)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        stats = json.loads(Stats.decode(sample.payload.to_bytes()).json)
+        self.latest[stats["stage"]] = stats
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        self.session.close()
