@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from lanepilot.bus.session import TOPOLOGIES, BusConfig
-from lanepilot.stages.hough.core import HoughParams
-from lanepilot.stages.preprocess.core import PreprocessParams
-from lanepilot.stages.tracking.core import TrackingParams
+from lanepilot.stages.hough.params import METHODS, HoughParams
+from lanepilot.stages.preprocess.params import PreprocessParams
+from lanepilot.stages.serial.protocol import PROTOCOLS
+from lanepilot.stages.tracking.params import SMOOTHINGS, TrackingParams
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 PRESETS_DIR = PACKAGE_DIR / "presets"
@@ -93,10 +94,10 @@ SECTIONS: dict[str, type] = {
 }
 TOP_LEVEL = ("vehicle", "preset", "camera")
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
-    ("serial", "protocol"): ("paper", "framed"),
+    ("serial", "protocol"): PROTOCOLS,
     ("bus", "topology"): TOPOLOGIES,
-    ("hough", "method"): ("probabilistic", "standard"),
-    ("tracking", "smoothing"): ("none", "paa", "kalman"),
+    ("hough", "method"): METHODS,
+    ("tracking", "smoothing"): SMOOTHINGS,
 }
 
 Layer = tuple[str, dict[str, Any]]

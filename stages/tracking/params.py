@@ -1,0 +1,51 @@
+"""Tracking settings, apart from the core so that loading a config does not import filterpy/scipy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SMOOTHINGS = ("none", "paa", "kalman")
+REFERENCE_WIDTH = 320  # pixel-valued parameters are for a frame this wide (the paper's)
+
+
+@dataclass(frozen=True)
+class TrackingParams:
+    """Tracking settings: the paper's values where it gives them, ours (marked) elsewhere."""
+
+    smoothing: str = "kalman"  # the paper's choice of the two; "none" and "paa" are selectable
+    paa_window: int = 8  # the paper: n = 8
+    stop_after_frames: int = 8  # the paper: stops when no lane is detected for eight frames
+    resume_after_frames: int = 3  # the issue: both sides measured for 3 consecutive frames
+    max_predict_frames: int = 8  # the issue: predict-only for at most 8 frames
+    start_stopped: bool = True  # ours: hold still until both lanes have been seen, like a resume
+    measurement_std_px: float = 3.0  # ours: detection noise of a lane's x at the ROI top and bottom rows
+    process_accel_std_px: float = 1.0  # ours: lane x acceleration per frame^2, same two rows
+    initial_velocity_std_px: float = 4.0  # ours: lane x speed per frame when a track starts
+    gate_chi2: float = 13.8  # ours: chi-square, 2 dof, 99.9 %
+    reacquire_frames: int = 2  # ours: agreeing detections needed to (re)start a lost side
+    reacquire_tolerance_px: float = 16.0  # ours: how far apart consecutive detections may be to agree
+    lane_width_alpha: float = 0.2  # ours: weight of the newest width in the recent lane width (EMA)
+    position_measurement_std_px: float = 4.0  # ours: position filter's measurement noise
+    position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
+
+    def __post_init__(self) -> None:
+        if self.smoothing not in SMOOTHINGS:
+            raise ValueError(f"smoothing must be one of {', '.join(SMOOTHINGS)}, got {self.smoothing!r}")
+        for name in ("paa_window", "stop_after_frames", "resume_after_frames", "reacquire_frames"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.max_predict_frames < 0:
+            raise ValueError(f"max_predict_frames must be >= 0, got {self.max_predict_frames}")
+        for name in (
+            "measurement_std_px",
+            "process_accel_std_px",
+            "initial_velocity_std_px",
+            "gate_chi2",
+            "reacquire_tolerance_px",
+            "position_measurement_std_px",
+            "position_accel_std_px",
+        ):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.lane_width_alpha <= 1.0:
+            raise ValueError(f"lane_width_alpha must be in (0, 1], got {self.lane_width_alpha}")
