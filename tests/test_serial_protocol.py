@@ -90,3 +90,10 @@ def test_config_frame_is_framed_and_checked() -> None:
     assert int(frame[-5:-1], 16) == crc16(frame[1:-5])
     with pytest.raises(ValueError):
         encode_config("Q", 1.0, 0)
+
+
+def test_config_and_value_frames_share_the_sequence() -> None:
+    enc = Encoder("framed")
+    assert enc.encode(50)[1:3] == b"00"
+    assert enc.encode_config("B", 120)[1:3] == b"01"
+    assert enc.encode(50)[1:3] == b"02"

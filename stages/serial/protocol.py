@@ -84,6 +84,14 @@ class Encoder:
         self.seq = (self.seq + 1) & 0xFF
         return frame
 
+    def encode_config(self, key: str, value: float | int) -> bytes:
+        """A config frame; value and config frames share one sequence counter (PROTOCOL.md)."""
+        if self.protocol != "framed":
+            raise ValueError("config frames exist only in the framed protocol")
+        frame = encode_config(key, value, self.seq)
+        self.seq = (self.seq + 1) & 0xFF
+        return frame
+
 
 @dataclass
 class DecoderStats:
