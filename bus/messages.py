@@ -390,7 +390,34 @@ class Stats(Message):
     json: bytes = b"{}"
 
 
-MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats)
+@dataclass
+class Telemetry(Message):
+    """The firmware's status line (``LP STAT``), relayed by the serial stage: what the motors really do."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        8, "Telemetry", 1,
+        (
+            FieldSpec("left_pwm", "h", "left motor PWM the firmware drives"),
+            FieldSpec("right_pwm", "h", "right motor PWM"),
+            FieldSpec("last_value", "B", "last steering value the firmware accepted"),
+            FieldSpec("crc_errors", "I", "frames rejected for a bad CRC"),
+            FieldSpec("discards", "I", "partial or malformed frames discarded"),
+            FieldSpec("lost", "I", "frames missed, from sequence gaps"),
+            FieldSpec("watchdog", "?", "true while the watchdog holds the motors stopped"),
+            FieldSpec("receive_ns", "q", "CLOCK_MONOTONIC ns when the Pi read the line"),
+        ),
+    )
+    left_pwm: int = 0
+    right_pwm: int = 0
+    last_value: int = 0
+    crc_errors: int = 0
+    discards: int = 0
+    lost: int = 0
+    watchdog: bool = False
+    receive_ns: int = 0
+
+
+MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats, Telemetry)
 
 
 def schemas() -> list[dict[str, Any]]:

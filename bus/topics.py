@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from lanepilot.bus.messages import Control, Edges, Frame, Lanes, Message, SerialDecision, Stats, Steering
+from lanepilot.bus.messages import Control, Edges, Frame, Lanes, Message, SerialDecision, Stats, Steering, Telemetry
 
 KEY_ROOT = "lanepilot"
 
@@ -54,8 +54,9 @@ STEERING = Topic("steering", "tracking/steering", Steering, 30.0, Delivery.COMMA
 DECISIONS = Topic("decisions", "serial/decision", SerialDecision, 30.0, Delivery.LATEST)
 CONTROL = Topic("control", "control/command", Control, 0.0, Delivery.COMMAND)
 STATS = Topic("stats", "stats/*", Stats, 1.0, Delivery.LATEST)
+TELEMETRY = Topic("telemetry", "serial/telemetry", Telemetry, 10.0, Delivery.LATEST)
 
-TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS)}
+TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS, TELEMETRY)}
 
 
 def stats_key(vehicle: str, stage: str) -> str:

@@ -97,3 +97,14 @@ def test_config_and_value_frames_share_the_sequence() -> None:
     assert enc.encode(50)[1:3] == b"00"
     assert enc.encode_config("B", 120)[1:3] == b"01"
     assert enc.encode(50)[1:3] == b"02"
+
+
+def test_firmware_stat_line_parses_and_rejects_garbage() -> None:
+    from lanepilot.stages.serial.telemetry import parse_stat
+
+    stat = parse_stat(b"LP STAT l=90 r=110 v=45 crc=2 bad=1 lost=0 wd=0 extra=7", 5)
+    assert stat is not None and (stat.left_pwm, stat.right_pwm, stat.last_value) == (90, 110, 45)
+    assert stat.crc_errors == 2 and stat.watchdog is False and stat.receive_ns == 5
+    assert parse_stat(b"LP STAT l=90 r=x v=45 crc=2 bad=1 lost=0 wd=0", 0) is None
+    assert parse_stat(b"LP STAT l=90 r=110", 0) is None
+    assert parse_stat(b"LP READY 0.1.0 framed", 0) is None

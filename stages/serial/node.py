@@ -11,13 +11,14 @@ import time
 
 from lanepilot.bus.messages import CONTROL_COMMANDS, DECISION_REASONS, Control, SerialDecision, Steering
 from lanepilot.bus.node import StageNode
-from lanepilot.bus.topics import CONTROL, DECISIONS, STEERING
+from lanepilot.bus.topics import CONTROL, DECISIONS, STEERING, TELEMETRY
 from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StartupError, StopFlag
 from lanepilot.stage_runner import run_stage
 from lanepilot.stages.serial.core import Decision, SerialCore
 from lanepilot.stages.serial.port import PortLink
 from lanepilot.stages.serial.protocol import STOP_VALUE, Encoder
+from lanepilot.stages.serial.telemetry import parse_stat
 
 log = logging.getLogger("serial")
 
@@ -41,7 +42,14 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     steering = node.subscribe(STEERING, depth=8)
     control = node.subscribe(CONTROL, depth=8)
     decisions = node.publisher(DECISIONS)
+    telemetry = node.publisher(TELEMETRY)
     counters = node.counters
+
+    def relay_lines() -> None:
+        for line in link.poll_lines():
+            stat = parse_stat(line, time.monotonic_ns())
+            if stat is not None:
+                telemetry.put(stat)
 
     def write(decision: Decision) -> bool:
         now = time.monotonic_ns()
@@ -67,7 +75,7 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
             now = time.monotonic_ns()
             timeout = max(0.0, (core.next_deadline_ns(now) - now) / 1e9)
             item = steering.take(timeout=min(timeout, 0.05))
-            link.poll_lines()
+            relay_lines()
             if item is None:
                 decision = core.on_tick(time.monotonic_ns())
                 write(decision)

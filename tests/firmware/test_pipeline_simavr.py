@@ -1,0 +1,95 @@
+"""The real pipeline driving the real firmware ELF in simavr: `lanepilot run` -> pty -> ATmega328P pins.
+
+Clocks: the harness runs throttled to real time (speed 1), because the serial stage paces its keepalive
+by the wall clock. Motor timings are read on the simulated clock (``t_us`` of the harness lines).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import statistics
+import time
+from pathlib import Path
+
+import pytest
+
+from lanepilot.firmware_tool import MotorSample, SimProcess
+from lanepilot.stages.serial.protocol import Encoder
+from tests.pipeline import Run
+
+pytestmark = pytest.mark.slow
+
+WATCHDOG_US = 500_000
+
+
+def _stat(line: str) -> tuple[int, int, int, int]:
+    """(t_us, v, l, r) of a harness 'TX LP STAT' line; t_us from the preceding harness clock."""
+    fields = dict(kv.split("=", 1) for kv in line.split()[3:] if "=" in kv)
+    return int(fields["v"]), int(fields["l"]), int(fields["r"]), int(fields["wd"])
+
+
+def _pins_at(samples: list[MotorSample], t_us: int) -> MotorSample | None:
+    before = [s for s in samples if s.t_us <= t_us]
+    return before[-1] if before else None
+
+
+def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_bin: Path) -> None:
+    link = tmp_path / "ttyUNO"
+    with SimProcess(sim_bin, avr_elf, speed=1.0, link=link) as sim:
+        sim.wait_for(lambda x: x.startswith("TX LP READY"), timeout=10)
+        # Proportional only, so the duty is a function of the value alone: the test is about the mapping,
+        # not about the integral the open loop (the road does not react to the car) would wind up.
+        config = Encoder("framed")
+        sim.write(config.encode_config("I", 0) + config.encode_config("D", 0))
+        sim.wait_for(lambda x: x.startswith("TX LP CFG D"), timeout=10)
+        run = Run(tmp_path, "--serial", str(link), "--armed", "--set", "serial.ready_timeout_s=0.3")
+        try:
+            run.wait_up()
+            start = sim.mark()
+            time.sleep(9.0)
+            window = sim.since(start)
+            stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
+            driving = [(v, l, r) for v, l, r, wd in stats if v and not wd and (l or r)]
+            assert len(driving) > 40, window[-20:]
+            values = [v for v, _, _ in driving]
+            assert min(values) <= 30 and max(values) >= 70, "the synthetic road must sweep the command"
+            left_turns = [(l, r) for v, l, r in driving if v < 50]
+            right_turns = [(l, r) for v, l, r in driving if v > 50]
+            assert left_turns and right_turns
+            assert all(l < r for l, r in left_turns), left_turns
+            assert all(l > r for l, r in right_turns), right_turns
+            centred = [abs(l - r) for v, l, r in driving if v == 50]
+            assert all(d <= 1 for d in centred), centred
+            far = [abs(l - r) for v, l, r in driving if abs(v - 50) >= 20]
+            near = [abs(l - r) for v, l, r in driving if 5 <= abs(v - 50) <= 10]
+            assert far and near
+            assert statistics.mean(far) > statistics.mean(near), "a larger offset must turn harder"
+
+            motors = sim.motors(start)
+            assert motors and all(0 <= m.left <= 255 and 0 <= m.right <= 255 for m in motors)
+            assert all(m.left_dir != "01" and m.right_dir != "01" for m in motors), "motors must never reverse"
+
+            garbage_mark = sim.mark()
+            sim.write(os.urandom(300) + b"$00991234\n$$$\n")
+            sim.wait_for(lambda x: x.startswith("TX LP STAT"), timeout=5, start=garbage_mark)
+            time.sleep(1.0)
+            after = [_stat(x) for x in sim.since(garbage_mark) if x.startswith("TX LP STAT")]
+            assert after and after[-1][0] != 0 and not after[-1][3], "the car must recover on the next valid frame"
+
+            serial_pid = run.children()["serial"]
+            quiet_mark = sim.mark()
+            os.kill(serial_pid, signal.SIGSTOP)
+            try:
+                sim.wait_for(lambda x: x.startswith("MOT ") and " l=0 " in x and " r=0 " in x, timeout=10,
+                             start=quiet_mark)
+                rx = [x for x in sim.since(quiet_mark - 200) if x.startswith("RX ")]
+                stopped = next(m for m in sim.motors(quiet_mark) if m.left == 0 and m.right == 0)
+                last_rx_us = max(int(x.split("t_us=")[1].split()[0]) for x in rx if int(
+                    x.split("t_us=")[1].split()[0]) <= stopped.t_us)
+                assert stopped.t_us - last_rx_us <= WATCHDOG_US + 25_000, (stopped, last_rx_us)
+            finally:
+                os.kill(serial_pid, signal.SIGCONT)
+        finally:
+            run.stop()
+            run.close()
