@@ -50,19 +50,19 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
             time.sleep(9.0)
             window = sim.since(start)
             stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
-            driving = [(v, l, r) for v, l, r, wd in stats if v and not wd and (l or r)]
+            driving = [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in stats if v and not wd and (lpwm or rpwm)]
             assert len(driving) > 40, window[-20:]
             values = [v for v, _, _ in driving]
             assert min(values) <= 30 and max(values) >= 70, "the synthetic road must sweep the command"
-            left_turns = [(l, r) for v, l, r in driving if v < 50]
-            right_turns = [(l, r) for v, l, r in driving if v > 50]
+            left_turns = [(lpwm, rpwm) for v, lpwm, rpwm in driving if v < 50]
+            right_turns = [(lpwm, rpwm) for v, lpwm, rpwm in driving if v > 50]
             assert left_turns and right_turns
-            assert all(l < r for l, r in left_turns), left_turns
-            assert all(l > r for l, r in right_turns), right_turns
-            centred = [abs(l - r) for v, l, r in driving if v == 50]
+            assert all(lpwm < rpwm for lpwm, rpwm in left_turns), left_turns
+            assert all(lpwm > rpwm for lpwm, rpwm in right_turns), right_turns
+            centred = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if v == 50]
             assert all(d <= 1 for d in centred), centred
-            far = [abs(l - r) for v, l, r in driving if abs(v - 50) >= 20]
-            near = [abs(l - r) for v, l, r in driving if 5 <= abs(v - 50) <= 10]
+            far = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if abs(v - 50) >= 20]
+            near = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if 5 <= abs(v - 50) <= 10]
             assert far and near
             assert statistics.mean(far) > statistics.mean(near), "a larger offset must turn harder"
 
