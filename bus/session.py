@@ -41,6 +41,31 @@ class BusConfig:
     """Bit-pack edge maps (8x fewer bytes); worth it across a network, not through shared memory."""
     retry_max_ms: int = 500
     lease_ms: int = 10000
+    board: str = "single"
+    """Which board this process runs on (single, A, B); the launcher sets it from --board."""
+    link_endpoint: str = ""
+    """Board B's router address for the two-board link, e.g. tls/board-b.local:7448. B listens on it
+    (and only on it besides loopback); A connects to it."""
+    tls_ca: str = ""
+    tls_cert: str = ""
+    tls_key: str = ""
+    access_control: bool = True
+    """With TLS on: only board B's certificate (and local stages) may publish commands."""
+
+    def __post_init__(self) -> None:
+        if self.topology not in TOPOLOGIES:
+            raise ValueError(f"topology must be one of {TOPOLOGIES}, got {self.topology!r}")
+        if self.board not in ("single", "A", "B"):
+            raise ValueError(f"board must be single, A or B, got {self.board!r}")
+        tls = [bool(self.tls_ca), bool(self.tls_cert), bool(self.tls_key)]
+        if any(tls) and not all(tls):
+            raise ValueError("tls_ca, tls_cert and tls_key must be given together")
+        if self.link_endpoint and not self.link_endpoint.startswith(("tls/", "tcp/", "quic/")):
+            raise ValueError(f"link_endpoint {self.link_endpoint!r}: expected tls/HOST:PORT (or tcp/ on a trusted LAN)")
+
+    @property
+    def tls(self) -> bool:
+        return bool(self.tls_ca)
 
 
 def _base(bus: BusConfig, mode: str) -> dict[str, Any]:
@@ -72,12 +97,85 @@ def _retry(bus: BusConfig) -> dict[str, Any]:
 
 
 def hub_config_dict(bus: BusConfig) -> dict[str, Any]:
-    """The board's hub: a router (router topology) or the seed peer (peer topology)."""
+    """The board's hub: a router (router topology) or the seed peer (peer topology).
+
+    Two boards: board B's hub listens on ``link_endpoint`` besides loopback; board A's hub connects to
+    it and keeps retrying (at most ``retry_max_ms`` apart), so a cut link mends by itself. With TLS the
+    link is mutually authenticated and the access-control rules below decide who may publish what.
+    """
     mode = "router" if bus.topology == "router" else "peer"
     conf = _base(bus, mode)
-    conf["listen"] = {"endpoints": [bus.router_endpoint, *bus.extra_listen]}
-    conf["connect"] = {"endpoints": list(bus.extra_connect), "retry": _retry(bus), "timeout_ms": -1}
+    listen = [bus.router_endpoint, *bus.extra_listen]
+    connect = list(bus.extra_connect)
+    if bus.link_endpoint and bus.board == "B":
+        listen.append(bus.link_endpoint)
+    if bus.link_endpoint and bus.board == "A":
+        connect.append(bus.link_endpoint)
+    conf["listen"] = {"endpoints": listen, "retry": _retry(bus), "timeout_ms": -1}
+    conf["connect"] = {"endpoints": connect, "retry": _retry(bus), "timeout_ms": -1}
+    if bus.tls:
+        conf["transport"]["link"]["tls"] = tls_dict(bus, listen=True)
+        if bus.access_control:
+            conf["access_control"] = access_control_dict()
     return conf
+
+
+def tls_dict(bus: BusConfig, listen: bool) -> dict[str, Any]:
+    tls: dict[str, Any] = {
+        "root_ca_certificate": bus.tls_ca,
+        "enable_mtls": True,
+        "connect_private_key": bus.tls_key,
+        "connect_certificate": bus.tls_cert,
+        "verify_name_on_connect": True,
+    }
+    if listen:
+        tls["listen_private_key"] = bus.tls_key
+        tls["listen_certificate"] = bus.tls_cert
+    return tls
+
+
+_ALL = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token",
+        "declare_liveliness_subscriber", "liveliness_query"]
+_WATCH = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+
+
+def access_control_dict() -> dict[str, Any]:
+    """Who may do what on a board's hub, by the certificate common names of ``lanepilot certs``.
+
+    Default deny. Local stages (on loopback) and board B may do anything. Board A may publish frames,
+    edges, its stats and liveliness, and watch everything; it may not publish lanes, steering, control
+    or decisions. A viewer may watch everything and set parameters, never publish commands. Rules are
+    ingress rules (what a remote may send us); everything we send out is allowed.
+    """
+    root = "lanepilot/**"
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": [
+            {"id": "everything", "permission": "allow", "flows": ["ingress", "egress"], "messages": _ALL,
+             "key_exprs": [root]},
+            {"id": "send-to-remotes", "permission": "allow", "flows": ["egress"], "messages": _ALL,
+             "key_exprs": [root]},
+            {"id": "watch", "permission": "allow", "flows": ["ingress"], "messages": _WATCH, "key_exprs": [root]},
+            {"id": "board-a-publish", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+             "key_exprs": ["lanepilot/*/camera/frame", "lanepilot/*/preprocess/edges", "lanepilot/*/stats/*"]},
+            {"id": "board-a-alive", "permission": "allow", "flows": ["ingress"], "messages": ["liveliness_token"],
+             "key_exprs": ["lanepilot/*/alive/*"]},
+            {"id": "viewer-params", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+             "key_exprs": ["lanepilot/*/params/**"]},
+        ],
+        "subjects": [
+            {"id": "local", "interfaces": ["lo"]},
+            {"id": "board-b", "cert_common_names": ["lanepilot-board-b"]},
+            {"id": "board-a", "cert_common_names": ["lanepilot-board-a"]},
+            {"id": "viewer", "cert_common_names": ["lanepilot-viewer"]},
+        ],
+        "policies": [
+            {"rules": ["everything"], "subjects": ["local", "board-b"]},
+            {"rules": ["send-to-remotes", "watch", "board-a-publish", "board-a-alive"], "subjects": ["board-a"]},
+            {"rules": ["send-to-remotes", "watch", "viewer-params"], "subjects": ["viewer"]},
+        ],
+    }
 
 
 def stage_config_dict(bus: BusConfig) -> dict[str, Any]:
@@ -107,3 +205,21 @@ def open_stage_session(bus: BusConfig) -> zenoh.Session:
 
 def open_hub_session(bus: BusConfig) -> zenoh.Session:
     return zenoh.open(to_zenoh(hub_config_dict(bus)))
+
+
+def remote_config_dict(endpoint: str, tls_ca: str = "", tls_cert: str = "", tls_key: str = "",
+                       timeout_ms: int = -1) -> dict[str, Any]:
+    """A tool on another machine (viewer, operator laptop) joining a board's hub as a client.
+
+    With ``timeout_ms`` >= 0, opening fails after that long instead of waiting for the hub forever.
+    """
+    conf = _base(BusConfig(shared_memory=False), "client")
+    conf["connect"] = {"endpoints": [endpoint], "timeout_ms": timeout_ms, "exit_on_failure": timeout_ms >= 0,
+                       "retry": {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2.0}}
+    conf["listen"] = {"endpoints": []}
+    if tls_ca:
+        tls: dict[str, Any] = {"root_ca_certificate": tls_ca, "verify_name_on_connect": True}
+        if tls_cert:
+            tls.update({"enable_mtls": True, "connect_private_key": tls_key, "connect_certificate": tls_cert})
+        conf["transport"]["link"]["tls"] = tls
+    return conf

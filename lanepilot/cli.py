@@ -7,6 +7,7 @@ sim), ``--camera`` a camera profile, ``--protocol`` a wire format, ``--preset`` 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import getpass
 import logging
 import socket
@@ -19,7 +20,7 @@ from lanepilot.lifecycle import setup_logging
 
 log = logging.getLogger("lanepilot")
 
-PROFILES = {"single-board": "single", "two-board": None}
+PROFILES = ("single-board", "two-board")
 
 
 def _config_flags(parser: argparse.ArgumentParser) -> None:
@@ -58,6 +59,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     put("serial", "protocol", args.protocol)
     put("bus", "topology", args.topology)
     put("bus", "router_endpoint", args.router)
+    put("bus", "link_endpoint", getattr(args, "link", None))
     if getattr(args, "armed", False):
         put("serial", "armed", True)
     for text in args.set:
@@ -67,17 +69,31 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    return load_config(args.config, preset=args.preset, camera=args.camera, overrides=_overrides(args))
+    return load_config(args.config, preset=args.preset, camera=args.camera, profile=getattr(args, "profile", None),
+                       overrides=_overrides(args))
+
+
+def _board(args: argparse.Namespace) -> str:
+    if args.profile == "single-board":
+        if args.board not in (None, "single"):
+            raise ConfigError("--board A/B needs --profile two-board")
+        return "single"
+    if args.board not in ("A", "B"):
+        raise ConfigError("--profile two-board needs --board A (camera: capture, preprocess) or --board B "
+                          "(Arduino: hough, tracking, serial)")
+    return str(args.board)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from lanepilot.launcher import Launcher
 
-    board = PROFILES.get(args.profile)
-    if board is None:
-        raise ConfigError(f"--profile {args.profile}: not available in this version (use single-board)")
+    board = _board(args)
     config = _load(args)
-    if config.serial.port and not config.serial.armed:
+    config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, board=board))
+    if board != "single" and not config.bus.link_endpoint:
+        raise ConfigError("two-board: set [bus] link_endpoint (board B's address, e.g. tls/board-b.local:7448) "
+                          "in --config or with --link")
+    if config.serial.port and not config.serial.armed and board != "A":
         log.warning("real serial port %s: the car starts DISARMED; run `lanepilot arm` to drive",
                     config.serial.port)
     return Launcher(config, board=board, trace=args.trace, status=not args.quiet).run()
@@ -98,6 +114,14 @@ def cmd_control(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_certs(args: argparse.Namespace) -> int:
+    from lanepilot.certs import make_certs
+
+    for path in make_certs(args.out, args.board_b_host, args.viewer_host):
+        log.info("wrote %s", path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lanepilot", description="Real-time lane keeping: Pi vision, Arduino PID.")
     parser.add_argument("--log-level", default=None, help="DEBUG, INFO, WARNING")
@@ -105,7 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run the pipeline on this board")
     _config_flags(run)
-    run.add_argument("--profile", default="single-board", choices=sorted(PROFILES), help="deployment")
+    run.add_argument("--profile", default="single-board", choices=PROFILES, help="deployment (deploy/profiles)")
+    run.add_argument("--board", choices=("A", "B"), help="two-board: which board this is")
+    run.add_argument("--link", metavar="ENDPOINT", help="two-board: board B's link endpoint, e.g. tls/10.0.0.2:7448")
     run.add_argument("--armed", action="store_true", help="drive at once on a real serial port")
     run.add_argument("--trace", type=Path, help="write a JSON line per frame to this file")
     run.add_argument("--quiet", action="store_true", help="no status line")
@@ -121,12 +147,22 @@ def build_parser() -> argparse.ArgumentParser:
         _config_flags(control)
         control.set_defaults(func=cmd_control, command_name="estop" if name == "stop" else name)
 
+    certs = sub.add_parser("certs", help="make a CA and per-role certificates for two-board mutual TLS")
+    certs.add_argument("--out", type=Path, required=True, help="folder for ca.pem, board-a/b and viewer certs")
+    certs.add_argument("--board-b-host", action="append", required=True, metavar="HOST",
+                       help="name or address board A uses to reach board B (repeatable)")
+    certs.add_argument("--viewer-host", action="append", default=[], metavar="HOST")
+    certs.set_defaults(func=cmd_certs)
+
     try:
         from lanepilot.firmware_tool import register
     except ImportError:
         pass
     else:
         register(sub)
+    from lanepilot.evaluation import register as register_eval
+
+    register_eval(sub)
     return parser
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lanepilot import deploy
 from lanepilot.bus.session import TOPOLOGIES, BusConfig
 from lanepilot.stages.hough.params import METHODS, HoughParams
 from lanepilot.stages.preprocess.params import PreprocessParams
@@ -26,6 +27,7 @@ from lanepilot.stages.tracking.params import SMOOTHINGS, TrackingParams
 PACKAGE_DIR = Path(__file__).resolve().parent
 PRESETS_DIR = PACKAGE_DIR / "presets"
 CAMERAS_DIR = PACKAGE_DIR / "cameras"
+PROFILES_DIR = Path(deploy.__file__).resolve().parent / "profiles"
 
 
 class ConfigError(ValueError):
@@ -125,13 +127,13 @@ def _named_file(kind: str, folder: Path, name: str) -> Path:
 
 
 def available(kind: str) -> list[str]:
-    folder = PRESETS_DIR if kind == "preset" else CAMERAS_DIR
+    folder = {"preset": PRESETS_DIR, "camera": CAMERAS_DIR, "profile": PROFILES_DIR}[kind]
     return sorted(p.stem for p in folder.glob("*.toml"))
 
 
 def load_config(path: Path | None = None, *, preset: str | None = None, camera: str | None = None,
-                overrides: dict[str, Any] | None = None) -> AppConfig:
-    """Merge preset, camera profile, the user's file and flags, then validate."""
+                profile: str | None = None, overrides: dict[str, Any] | None = None) -> AppConfig:
+    """Merge preset, camera profile, deployment profile, the user's file and flags, then validate."""
     user: dict[str, Any] = read_toml(path) if path is not None else {}
     flags = overrides or {}
     preset_name = preset or flags.get("preset") or user.get("preset") or "paper"
@@ -139,6 +141,9 @@ def load_config(path: Path | None = None, *, preset: str | None = None, camera: 
     preset_path = _named_file("preset", PRESETS_DIR, str(preset_name))
     camera_path = _named_file("camera profile", CAMERAS_DIR, str(camera_name))
     layers: list[Layer] = [(str(preset_path), read_toml(preset_path)), (str(camera_path), read_toml(camera_path))]
+    if profile is not None:
+        profile_path = _named_file("deployment profile", PROFILES_DIR, profile)
+        layers.append((str(profile_path), read_toml(profile_path)))
     if path is not None:
         layers.append((str(path), user))
     if flags:

@@ -99,6 +99,7 @@ class Launcher:
                     self._supervise(monitor)
                 finally:
                     self._stop_all()
+                    log.info("%s", monitor.summary())
                     monitor.close()
         except LaunchError as error:
             log.error("%s", error)

@@ -72,6 +72,7 @@ class RunMonitor:
         self.decisions = 0
         self.last_decision: SerialDecision | None = None
         self.latencies_ms: collections.deque[float] = collections.deque(maxlen=300)
+        self.all_latencies_ms: collections.deque[float] = collections.deque(maxlen=200_000)
         self._lock = threading.Lock()
         self._alive_changed = threading.Condition(self._lock)
         self._pending: collections.OrderedDict[int, Steering] = collections.OrderedDict()
@@ -141,7 +142,9 @@ class RunMonitor:
         with self._lock:
             self.decisions += 1
             self.last_decision = msg
-            self.latencies_ms.append((msg.write_ns - msg.header.capture_ns) / 1e6)
+            latency = (msg.write_ns - msg.header.capture_ns) / 1e6
+            self.latencies_ms.append(latency)
+            self.all_latencies_ms.append(latency)
             if self._trace is not None:
                 steering = self._pending.pop(msg.header.frame_id, None)
                 if steering is not None:
@@ -159,6 +162,25 @@ class RunMonitor:
                 "last": self.last_decision,
                 "latency_ms": sorted(self.latencies_ms),
             }
+
+    def summary(self) -> str:
+        """The run in one line: frames in and out, bytes a frame on each topic, end-to-end latency."""
+        snap = self.snapshot()
+        with self._lock:
+            lat = sorted(self.all_latencies_ms)
+        parts = []
+        captured = snap["stats"].get("capture", {}).get("published", {}).get("frames")
+        if captured is not None:
+            parts.append(f"frames captured {captured}")
+        parts.append(f"decisions {snap['decisions']}")
+        for stats in snap["stats"].values():
+            for topic, count in stats.get("published", {}).items():
+                if count:
+                    parts.append(f"{topic} {stats.get('bytes', {}).get(topic, 0) / count:.0f} B/msg")
+        if lat:
+            parts.append(f"latency p50 {lat[len(lat) // 2]:.2f} p99 {lat[min(len(lat) - 1, int(len(lat) * 0.99))]:.2f} "
+                         f"max {lat[-1]:.2f} ms")
+        return "run summary: " + ", ".join(parts)
 
     def close(self) -> None:
         for sub in self._subs:

@@ -99,18 +99,22 @@ class TestPty:
 class Run:
     """``lanepilot run`` as a subprocess on its own router port and vehicle name."""
 
-    def __init__(self, tmp: Path, *args: str, serial: TestPty | None = None) -> None:
+    def __init__(self, tmp: Path, *args: str, serial: TestPty | None = None, vehicle: str | None = None,
+                 wrap: Callable[[list[str]], list[str]] | None = None, label: str = "") -> None:
         self.port = free_port()
-        self.vehicle = f"t{uuid.uuid4().hex[:8]}"
-        self.trace = tmp / "trace.jsonl"
-        self.stderr_path = tmp / "stderr.log"
+        self.vehicle = vehicle or f"t{uuid.uuid4().hex[:8]}"
+        run_dir = tmp / label if label else tmp
+        run_dir.mkdir(parents=True, exist_ok=True)
+        self.trace = run_dir / "trace.jsonl"
+        self.stderr_path = run_dir / "stderr.log"
         cmd = [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", "--vehicle", self.vehicle,
                "--router", f"tcp/127.0.0.1:{self.port}", "--trace", str(self.trace), *args]
         if serial is not None:
             cmd += ["--serial", str(serial.link), "--armed", "--set", "serial.ready_timeout_s=0.1"]
-        env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp)}
+        env = {**os.environ, "XDG_RUNTIME_DIR": str(run_dir)}
         self._stderr = self.stderr_path.open("wb")
-        self.proc = subprocess.Popen(cmd, stderr=self._stderr, stdout=subprocess.DEVNULL, env=env)
+        self.proc = subprocess.Popen(wrap(cmd) if wrap else cmd, stderr=self._stderr, stdout=subprocess.DEVNULL,
+                                     env=env)
 
     @property
     def bus(self) -> BusConfig:

@@ -1,0 +1,236 @@
+"""Two boards in network namespaces: the paper's split over Zenoh with mutual TLS and access control.
+
+Board A (camera) runs capture and preprocess; board B (Arduino) runs hough, tracking and serial to a
+pty the test reads. Each board has its own network namespace and /dev/shm; they meet on a bridge.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from lanepilot.certs import ca_file, make_certs, role_files
+from lanepilot.stages.serial.protocol import position_to_value
+from tests.pipeline import Run, TestPty
+from tests.twoboard.netns import Host, Lab, can_run
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
+
+LINK_PORT = 7448
+WIDTH = 320
+ROGUE = Path(__file__).with_name("rogue.py")
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("certs")
+    make_certs(out, ["10.77.0.2"])
+    return out
+
+
+@pytest.fixture
+def lab() -> Iterator[Lab]:
+    lab = Lab()
+    try:
+        lab.add("a")
+        lab.add("b")
+        lab.add("c")
+        yield lab
+    finally:
+        lab.close()
+
+
+@pytest.fixture
+def pty(tmp_path: Path) -> Iterator[TestPty]:
+    port = TestPty(tmp_path / "ttyB")
+    yield port
+    port.close()
+
+
+def _tls(certs: Path, role: str) -> list[str]:
+    files = role_files(certs, role)
+    return ["--set", f'bus.tls_ca="{ca_file(certs)}"', "--set", f'bus.tls_cert="{files.cert}"',
+            "--set", f'bus.tls_key="{files.key}"']
+
+
+def _link(lab: Lab) -> str:
+    return f"tls/{lab.hosts['b'].address}:{LINK_PORT}"
+
+
+def board(tmp: Path, lab: Lab, certs: Path, name: str, vehicle: str, *extra: str,
+          serial: TestPty | None = None) -> Run:
+    host: Host = lab.hosts[name.lower()]
+    role = f"board-{name.lower()}"
+    return Run(tmp, "--profile", "two-board", "--board", name, "--link", _link(lab), *_tls(certs, role), *extra,
+               serial=serial, vehicle=vehicle, wrap=host.command, label=name)
+
+
+def _summary(run: Run) -> str:
+    lines = [line for line in run.stderr().splitlines() if "run summary" in line]
+    return lines[-1] if lines else ""
+
+
+def test_pipeline_across_two_boards_follows_the_lane(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty) -> None:
+    b = board(tmp_path, lab, certs, "B", "duo", serial=pty)
+    a = None
+    try:
+        b.wait_up()
+        a = board(tmp_path, lab, certs, "A", "duo", "--frames", "300")
+        assert a.wait(120) == 0, a.stderr()
+        time.sleep(1.0)
+    finally:
+        b.stop()
+        b.close()
+        if a is not None:
+            a.close()
+    records = [r for r in b.trace_records() if r.get("position") is not None]
+    assert len(records) >= 250, f"{len(records)} frames crossed the link\n{a.stderr()[-2000:]}"
+    for record in records:
+        assert all(record["stage_ms"][s] is not None for s in ("capture", "preprocess", "hough", "tracking"))
+    errors = sorted(abs(r["value"] - position_to_value(r["truth_center"] * WIDTH, WIDTH)) for r in records)
+    assert errors[int(0.95 * len(errors))] <= 2
+    summary = _summary(a)
+    assert "edges" in summary, a.stderr()[-2000:]
+    edge_bytes = float(summary.split("edges ")[1].split(" B/msg")[0])
+    assert edge_bytes <= 12 * 1024, summary
+
+
+@pytest.mark.parametrize("rate", ["100mbit", "20mbit"])
+def test_shaped_link_holds_30_fps_without_drops(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty,
+                                                 rate: str) -> None:
+    lab.hosts["a"].shape(rate)
+    b = board(tmp_path, lab, certs, "B", "tbf", serial=pty)
+    a = None
+    try:
+        b.wait_up()
+        a = board(tmp_path, lab, certs, "A", "tbf", "--frames", "240", "--fps", "30")
+        assert a.wait(120) == 0, a.stderr()
+        time.sleep(1.0)
+    finally:
+        b.stop()
+        b.close()
+        if a is not None:
+            a.close()
+    frames = sorted({r["frame"] for r in b.trace_records()})
+    missing = set(range(frames[0], 241)) - set(frames) if frames else set(range(1, 241))
+    assert len(missing) <= 2, f"frames lost on a {rate} link: {sorted(missing)[:20]}"
+    stamps = [r["capture_ns"] for r in b.trace_records()]
+    fps = (len(stamps) - 1) / ((max(stamps) - min(stamps)) / 1e9)
+    assert fps > 27, fps
+
+
+def test_link_cut_stops_the_car_and_mends_itself(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty) -> None:
+    b = board(tmp_path, lab, certs, "B", "cut", serial=pty)
+    a = None
+    try:
+        b.wait_up()
+        a = board(tmp_path, lab, certs, "A", "cut")
+        assert pty.wait_for(lambda v: any(x != 0 for _, x in v), 60), b.stderr()[-2000:] + a.stderr()[-2000:]
+        lab.hosts["a"].link(up=False)
+        cut = time.monotonic()
+        assert pty.wait_for(lambda v: any(t > cut and x == 0 for t, x in v), 5)
+        stop_at = next(t for t, x in pty.snapshot() if t > cut and x == 0)
+        assert stop_at - cut <= 0.25, f"stop came {stop_at - cut:.3f} s after the cut"
+        time.sleep(2.5)
+        lab.hosts["a"].link(up=True)
+        mended = time.monotonic()
+        assert pty.wait_for(lambda v: any(t > mended and x != 0 for t, x in v), 10)
+        resumed = next(t for t, x in pty.snapshot() if t > mended and x != 0)
+        assert resumed - mended <= 2.0, f"commands resumed {resumed - mended:.2f} s after the link came back"
+        assert "restarting" not in a.stderr() and "restarting" not in b.stderr()
+    finally:
+        b.stop()
+        b.close()
+        if a is not None:
+            a.stop()
+            a.close()
+
+
+def test_killed_board_a_stage_restarts_and_board_b_resumes(tmp_path: Path, lab: Lab, certs: Path,
+                                                            pty: TestPty) -> None:
+    b = board(tmp_path, lab, certs, "B", "kill", serial=pty)
+    a = None
+    try:
+        b.wait_up()
+        a = board(tmp_path, lab, certs, "A", "kill")
+        a.wait_up()
+        assert pty.wait_for(lambda v: any(x != 0 for _, x in v), 60)
+        os.kill(a.children()["preprocess"], signal.SIGKILL)
+        killed = time.monotonic()
+        assert pty.wait_for(lambda v: any(t > killed and x == 0 for t, x in v), 10), "stale input must stop"
+        assert pty.wait_for(lambda v: any(t > killed + 0.5 and x != 0 for t, x in v), 30), a.stderr()[-2000:]
+        assert "preprocess exited with code -9" in a.stderr()
+    finally:
+        b.stop()
+        b.close()
+        if a is not None:
+            a.stop()
+            a.close()
+
+
+def _rogue(lab: Lab, certs: Path, role: str | None, vehicle: str, seconds: float) -> subprocess.CompletedProcess[str]:
+    args = [sys.executable, str(ROGUE), "--endpoint", _link(lab), "--vehicle", vehicle, "--ca", str(ca_file(certs)),
+            "--seconds", str(seconds), "--value", "77"]
+    if role is not None:
+        files = role_files(certs, role)
+        args += ["--cert", str(files.cert), "--key", str(files.key)]
+    return subprocess.run(lab.hosts["c"].command(args), capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
+
+
+@pytest.mark.parametrize(("role", "gets_through"), [(None, False), ("board-a", False), ("board-b", True)])
+def test_rogue_host_cannot_steer_the_car(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty,
+                                         role: str | None, gets_through: bool) -> None:
+    b = board(tmp_path, lab, certs, "B", "rogue", serial=pty)
+    try:
+        b.wait_up()
+        result = _rogue(lab, certs, role, "rogue", 3.0)
+        report = json.loads(result.stdout.strip().splitlines()[-1]) if result.stdout.strip() else {}
+        time.sleep(0.5)
+    finally:
+        b.stop()
+        b.close()
+    values = {v for _, v in pty.snapshot()}
+    if gets_through:
+        assert report["connected"] and 77 in values, (report, result.stderr[-2000:])
+    else:
+        assert 77 not in values, report
+        assert values <= {0}, values
+        if role is None:
+            assert not report["connected"], "a host without a certificate must not get a session"
+        else:
+            assert report["connected"], "board A's certificate is valid; the access control must be what stops it"
+
+
+def test_board_b_listens_only_where_configured(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty) -> None:
+    b = board(tmp_path, lab, certs, "B", "listen", serial=pty)
+    try:
+        b.wait_up()
+        sockets = lab.hosts["b"].run("ss", "-ltnH").stdout.split("\n")
+    finally:
+        b.stop()
+        b.close()
+    local = {line.split()[3] for line in sockets if line.strip()}
+    link = f"{lab.hosts['b'].address}:{LINK_PORT}"
+    assert link in local
+    assert all(addr.startswith("127.0.0.1:") or addr == link for addr in local), local
+
+
+def test_single_board_listens_on_loopback_only(tmp_path: Path, lab: Lab, pty: TestPty) -> None:
+    run = Run(tmp_path, serial=pty, wrap=lab.hosts["a"].command, label="single")
+    try:
+        run.wait_up()
+        sockets = lab.hosts["a"].run("ss", "-ltnH").stdout.split("\n")
+    finally:
+        run.stop()
+        run.close()
+    local = {line.split()[3] for line in sockets if line.strip()}
+    assert local and all(addr.startswith("127.0.0.1:") for addr in local), local
