@@ -175,7 +175,9 @@ def test_silence_trips_watchdog(sim: SimProcess) -> None:
     quiet_us = stop.t_us - last_rx
     log.info("watchdog: stop %.1f ms after the last frame (simulated clock)", quiet_us / 1000)
     assert start_drive.t_us < last_rx
-    assert WATCHDOG_US <= quiet_us <= WATCHDOG_US + 10_000
+    # millis() on the Uno advances in 1.024 ms ticks (skipping one value every 42), so the watchdog
+    # can fire up to about 2 ms of simulated time before a wall-exact 500 ms.
+    assert WATCHDOG_US - 2_100 <= quiet_us <= WATCHDOG_US + 10_000
     # It resumes on the next valid frame.
     mark = sim.mark()
     sim.write(tx.value(50))
