@@ -89,6 +89,12 @@ class Header:
         """A copy for the next stage's message: same frame and capture time, stamps carried on."""
         return Header(self.frame_id, self.capture_ns, 0, list(self.stamps))
 
+    def stamp(self, stage: str | None, now_ns: int) -> None:
+        """Mark publication by ``stage`` (the bus does this on put; the in-process runner by hand)."""
+        self.publish_ns = now_ns
+        if stage in STAGES:
+            self.stamps[STAGES.index(stage)] = now_ns
+
 
 M = TypeVar("M", bound="Message")
 

@@ -19,7 +19,7 @@ from typing import Any, Generic, TypeVar
 
 import zenoh
 
-from lanepilot.bus.messages import STAGES, DecodeError, Message, Stats
+from lanepilot.bus.messages import DecodeError, Message, Stats
 from lanepilot.bus.topics import Delivery, Topic, alive_key, stats_key
 
 log = logging.getLogger(__name__)
@@ -91,7 +91,7 @@ class Publisher:
         self.topic = topic
         self.published = 0
         self.bytes_published = 0
-        self._stage_index = STAGES.index(stage) if stage in STAGES else None
+        self._stage = stage
         if topic.delivery is Delivery.COMMAND:
             cc, priority = zenoh.CongestionControl.BLOCK, zenoh.Priority.INTERACTIVE_HIGH
         else:
@@ -102,9 +102,7 @@ class Publisher:
     def put(self, msg: Message) -> int:
         """Encode and send; returns the publish time in monotonic ns."""
         now = time.monotonic_ns()
-        msg.header.publish_ns = now
-        if self._stage_index is not None:
-            msg.header.stamps[self._stage_index] = now
+        msg.header.stamp(self._stage, now)
         payload = msg.encode()
         self._pub.put(payload)
         self.published += 1

@@ -96,6 +96,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if config.serial.port and not config.serial.armed and board != "A":
         log.warning("real serial port %s: the car starts DISARMED; run `lanepilot arm` to drive",
                     config.serial.port)
+    if args.in_process:
+        if board != "single":
+            raise ConfigError("--in-process runs every stage in one process: it needs --profile single-board")
+        from lanepilot.inprocess import run_in_process
+
+        return run_in_process(config, trace=args.trace, status=not args.quiet)
     return Launcher(config, board=board, trace=args.trace, status=not args.quiet).run()
 
 
@@ -135,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--armed", action="store_true", help="drive at once on a real serial port")
     run.add_argument("--trace", type=Path, help="write a JSON line per frame to this file")
     run.add_argument("--quiet", action="store_true", help="no status line")
+    run.add_argument("--in-process", action="store_true",
+                     help="the same stages called in one process, no bus (single-core boards, perf reference)")
     run.set_defaults(func=cmd_run)
 
     config = sub.add_parser("config", help="print the effective config")

@@ -1,0 +1,158 @@
+"""Lane-pair voting through a shared vanishing point: the ``vp`` selection of ``HoughParams`` (ours).
+
+A Hough transform in the parameters a lane pair really has. Both ego lanes of a straight road pass
+through one vanishing point on the horizon row; given that point's x, a lane is fixed by where it
+meets the bottom row. So every feature pixel votes, for every vanishing-point x on a grid, for the
+bottom-row x of the line through it and that point: a (vanishing x, bottom x) accumulator, filled by
+one ``bincount``. Sparse evidence (Botts' dots, worn dashes) that ``HoughLinesP`` cannot join into
+segments still adds up here, and clutter that does not point at the vanishing point spreads out.
+
+The pair is the best left and right peak of one vanishing point whose lines lie in their angle bands
+and whose width at the bottom row is a lane's. Each chosen line is then refitted by least squares to
+the pixels near it (outliers left out), so a lane need not pass exactly through the grid point.
+Everything is vectorised over pixels and grid cells.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..lanes import Line
+from .pairing import PairResult
+from .params import HoughParams
+
+__all__ = ["vote_pair"]
+
+# Pixels this close to the horizon (a fraction of the horizon-to-bottom span) are left out: their
+# votes swing across the bottom row with every pixel of noise.
+_NEAR_HORIZON = 0.08
+# Peaks kept per side and vanishing point before the pair search.
+_PEAKS = 4
+# A refit needs this many inlier pixels spread over this share of the rows below the horizon.
+_REFIT_MIN_PIXELS = 8
+_REFIT_MIN_SPAN = 0.15
+_REFIT_DEPTH_POWER = 1.0
+_REFIT_MIN_DEPTH = 0.5
+
+
+def _band_limits(band: tuple[float, float], dy: float) -> tuple[float, float]:
+    """The range of |bottom x - vanishing x| that puts a line's angle inside a band (of either sign)."""
+    lo, hi = sorted((abs(band[0]), abs(band[1])))
+    far = dy / math.tan(math.radians(max(lo, 1e-3)))
+    near = dy / math.tan(math.radians(min(hi, 89.999)))
+    return near, far
+
+
+def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, tol: float) -> Line:
+    """Least squares x = a*y + b over the pixels near ``line``, twice (wide, then narrow); outliers out.
+
+    The voted line is only as good as its grid cell; the refit lets it settle on its own pixels.
+    Too few of them, or too few rows, and the voted line stands.
+    """
+    depth = np.clip((ys - y_h) / (y_b - y_h), 0.0, 1.0)
+    for reach in (2.0 * tol, tol):
+        expected = (ys - line.intercept) / line.slope
+        miss = np.abs(xs - expected)
+        near = np.flatnonzero((miss <= np.maximum(1.0, reach * depth)) & (depth >= _REFIT_MIN_DEPTH))
+        # One pixel per row, the nearest: a horizontal edge crossing the line must not outvote it.
+        order = near[np.lexsort((miss[near], ys[near]))]
+        _, first = np.unique(ys[order], return_index=True)
+        near = order[first]
+        if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
+            return line
+        # Near rows weigh more: they are where the car is, and where a curve bends a straight line least.
+        a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near] ** _REFIT_DEPTH_POWER)
+        if a == 0.0:
+            return line
+        line = Line(1.0 / a, -b / a)
+    return line
+
+
+def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
+    """The ego-lane pair of a binary feature map by vanishing-point voting (None for a side not found)."""
+    height, width = edges.shape
+    y_b = float(height - 1)
+    y_h = params.horizon_fraction * (height - 1)
+    dy = y_b - y_h
+    ys, xs = np.nonzero(edges)
+    keep = ys > y_h + _NEAR_HORIZON * dy
+    ys, xs = ys[keep].astype(np.float64), xs[keep].astype(np.float64)
+    empty = PairResult(None, None, 0, 0)
+    if xs.size == 0:
+        return empty
+    step = params.cluster_tolerance * width
+    lo, hi = params.vp_range
+    vps = np.arange(lo * width, hi * width + 0.5 * step, step)
+    x_min, n_bins = -width, int(math.ceil(3 * width / step))
+    centres = x_min + (np.arange(n_bins) + 0.5) * step
+
+    # Votes: (pixels, vanishing points) -> bottom-row bin; out-of-range votes dropped.
+    magnify = dy / (ys - y_h)
+    bottom = vps[None, :] + (xs[:, None] - vps[None, :]) * magnify[:, None]
+    bins = np.floor((bottom - x_min) / step).astype(np.int64)
+    valid = (bins >= 0) & (bins < n_bins)
+    flat = (np.arange(vps.size)[None, :] * n_bins + bins)[valid]
+    # A pixel's vote weighs its depth below the horizon: near rows are where lanes are wide apart and
+    # clutter is sparse, while every line passes through the crowded rows by the vanishing point.
+    depth = np.broadcast_to(((ys - y_h) / dy)[:, None], bins.shape)[valid]
+    acc = np.bincount(flat, weights=depth, minlength=vps.size * n_bins).reshape(vps.size, n_bins)
+    acc[:, 1:-1] += 0.5 * (acc[:, :-2] + acc[:, 2:])  # a bin's neighbours count half: tolerance
+
+    offset = centres[None, :] - vps[:, None]
+    near_l, far_l = _band_limits(params.left_band_deg, dy)
+    near_r, far_r = _band_limits(params.right_band_deg, dy)
+    left_ok = (offset < 0) & (-offset >= near_l) & (-offset <= far_l)
+    right_ok = (offset > 0) & (offset >= near_r) & (offset <= far_r)
+    min_votes = max(1.0, params.min_support * height)
+    score_l = np.where(left_ok & (acc >= min_votes), acc, 0.0)
+    score_r = np.where(right_ok & (acc >= min_votes), acc, 0.0)
+
+    # Top peaks per side and vanishing point, then every left/right combination of them whose
+    # vanishing points agree: the right line may meet the horizon row up to vp_tolerance of the width
+    # right of the left line (a horizon set a little low), or one grid step left of it.
+    k = min(_PEAKS, n_bins)
+    top_l = np.argpartition(-score_l, k - 1, axis=1)[:, :k]
+    top_r = np.argpartition(-score_r, k - 1, axis=1)[:, :k]
+    sl = np.take_along_axis(score_l, top_l, axis=1).ravel()
+    sr = np.take_along_axis(score_r, top_r, axis=1).ravel()
+    xl, xr = centres[top_l].ravel(), centres[top_r].ravel()
+    hl, hr = np.repeat(vps, k), np.repeat(vps, k)
+    lane_width = xr[None, :] - xl[:, None]
+    gap = hr[None, :] - hl[:, None]
+    w_lo, w_hi = params.lane_width_range
+    ok = (
+        (sl[:, None] > 0)
+        & (sr[None, :] > 0)
+        & (lane_width >= w_lo * width)
+        & (lane_width <= w_hi * width)
+        & (gap >= -step - 1e-9)
+        & (gap <= params.vp_tolerance * width + 1e-9)
+    )
+    if params.straddle:
+        ok &= (xl[:, None] < 0.5 * width) & (xr[None, :] > 0.5 * width)
+    tol = params.cluster_tolerance * width
+
+    def line_to(vp: float, xb: float) -> Line:
+        return _refit(xs, ys, Line.through(vp, y_h, xb, y_b), y_h, y_b, tol)
+
+    if ok.any():
+        total = np.where(ok, sl[:, None] + sr[None, :], -1.0)
+        i, j = np.unravel_index(int(np.argmax(total)), total.shape)
+        return PairResult(
+            left=line_to(float(hl[i]), float(xl[i])),
+            right=line_to(float(hr[j]), float(xr[j])),
+            n_left=int(sl[i]),
+            n_right=int(sr[j]),
+        )
+    if not params.single_side:
+        return empty
+    best_l, best_r = float(score_l.max()), float(score_r.max())
+    if best_l <= 0 and best_r <= 0:
+        return empty
+    side_score = score_l if best_l >= best_r else score_r
+    v, b = np.unravel_index(int(np.argmax(side_score)), side_score.shape)
+    line = line_to(float(vps[v]), float(centres[b]))
+    votes = int(side_score[v, b])
+    return PairResult(line, None, votes, 0) if best_l >= best_r else PairResult(None, line, 0, votes)

@@ -1,0 +1,46 @@
+"""Tracking as one step, lanes in, steering out: shared by the process shell and the in-process runner."""
+
+from __future__ import annotations
+
+from lanepilot.bus.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
+from lanepilot.config import AppConfig
+from lanepilot.stages.lanes import Line
+from lanepilot.stages.tracking.core import LaneTracker
+
+
+def _line(slope: float | None, intercept: float | None) -> Line | None:
+    return None if slope is None or intercept is None else Line(slope, intercept)
+
+
+def _status(name: str) -> int:
+    return SIDE_STATUSES.index(name) if name in SIDE_STATUSES else 0
+
+
+class TrackingStep:
+    """Holds the tracker; a new one starts whenever the frame geometry changes."""
+
+    def __init__(self, config: AppConfig) -> None:
+        self.params = config.tracking
+        self.stops = 0
+        self._tracker: LaneTracker | None = None
+        self._geometry: tuple[int, int, int] | None = None
+
+    def __call__(self, lanes: Lanes) -> Steering:
+        geometry = (lanes.width, lanes.height, lanes.roi_top)
+        if self._tracker is None or geometry != self._geometry:
+            self._geometry = geometry
+            self._tracker = LaneTracker(self.params, *geometry)
+        out = self._tracker.update(_line(lanes.left_slope, lanes.left_intercept),
+                                   _line(lanes.right_slope, lanes.right_intercept))
+        self.stops += int(out.stop)
+        return Steering(
+            header=lanes.header.derive(), width=lanes.width, height=lanes.height, roi_top=lanes.roi_top,
+            left_slope=out.left.slope if out.left else None,
+            left_intercept=out.left.intercept if out.left else None,
+            right_slope=out.right.slope if out.right else None,
+            right_intercept=out.right.intercept if out.right else None,
+            left_status=_status(out.left_status), right_status=_status(out.right_status),
+            lane_width=out.lane_width, position_raw=out.position_raw, position_paa=out.position_paa,
+            position_kalman=out.position_kalman, smoothing=SMOOTHINGS.index(self.params.smoothing),
+            position=None if out.stop else out.position, stop=out.stop,
+            truth_center=lanes.truth_center, truth_row=lanes.truth_row)
