@@ -1,4 +1,4 @@
-"""Hough core: edge map -> one left and one right lane, the paper's method.
+"""Hough core: edge map -> one left and one right lane, the paper's method (and our pair search).
 
 Hough finds lines (HoughLinesP segments by default, or HoughLines' (rho, theta)); each is classified
 by its angle into the paper's left and right bands, and each side's slopes and intercepts are averaged
@@ -9,6 +9,9 @@ segment ordered so that x2 >= x1. Left lanes rise to the right, so a is negative
 lanes have a in [25, 55]. HoughLines' theta is the normal's angle, theta = a + 90 degrees, which puts
 the same bands at theta in [40, 65] and [115, 145]; ``theta_band_deg`` derives them, nothing restates
 them.
+
+``selection = "pair"`` (ours, see ``pairing``) replaces the per-side averaging by a joint search for
+the lane pair; the angle bands still decide which side a line may belong to.
 """
 
 from __future__ import annotations
@@ -22,7 +25,9 @@ import cv2
 import numpy as np
 
 from ..lanes import Line, average_lines, segment_slopes_intercepts
+from .pairing import pair_lanes
 from .params import HoughParams
+from .vanishing import vote_pair
 
 __all__ = [
     "HoughParams",
@@ -108,10 +113,20 @@ def classify_angles(angles_deg: np.ndarray, params: HoughParams) -> tuple[np.nda
     return left, right
 
 
-def lanes_from_segments(segments: np.ndarray, params: HoughParams) -> LaneDetection:
-    """Classify (N, 4) segments by angle and average each side's slopes and intercepts."""
+def lanes_from_segments(
+    segments: np.ndarray, params: HoughParams, shape: tuple[int, int] | None = None
+) -> LaneDetection:
+    """Classify (N, 4) segments by angle, then average each side (the paper) or search a pair (ours).
+
+    The pair search needs the frame's ``shape`` (height, width); averaging does not.
+    """
     segments = np.asarray(segments).reshape(-1, 4).astype(np.int32, copy=False)
     left_mask, right_mask = classify_angles(segment_angles_deg(segments), params)
+    if params.selection == "pair":
+        if shape is None:
+            raise ValueError("the pair selection needs the frame shape")
+        lengths = np.hypot(segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1])
+        return _paired(segments, lengths, left_mask, right_mask, shape, params)
     slopes, intercepts = segment_slopes_intercepts(segments)
     weights = None
     if params.weight_by_length:
@@ -129,27 +144,75 @@ def lanes_from_segments(segments: np.ndarray, params: HoughParams) -> LaneDetect
 def lanes_from_rho_theta(lines: np.ndarray, shape: tuple[int, int], params: HoughParams) -> LaneDetection:
     """Classify (N, 2) (rho, theta) lines of a frame of ``shape`` and average each side.
 
-    Infinite lines have no length to weight by, so they are averaged equally, as in the paper.
+    Infinite lines have no length to weight by, so they are averaged equally, as in the paper. The
+    pair search weighs each line by its accumulator votes when ``lines`` is (N, 3) rho, theta, votes
+    (``cv2.HoughLinesWithAccumulator``), else equally.
     """
-    lines = np.asarray(lines, dtype=np.float64).reshape(-1, 2)
+    lines = np.asarray(lines, dtype=np.float64)
+    columns = 3 if lines.ndim >= 2 and lines.shape[-1] == 3 else 2
+    lines = lines.reshape(-1, columns)
     rho, theta = lines[:, 0], lines[:, 1]
     angles = np.round(np.degrees(theta), _THETA_DECIMALS) - 90.0
     left_mask, right_mask = classify_angles(angles, params)
     sin_t, cos_t = np.sin(theta), np.cos(theta)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slopes = -cos_t / sin_t
-        intercepts = rho / sin_t
     reach = float(shape[0] + shape[1])
     x0, y0 = rho * cos_t, rho * sin_t
     segments = np.stack(
         [x0 - reach * sin_t, y0 + reach * cos_t, x0 + reach * sin_t, y0 - reach * cos_t], axis=1
     ).astype(np.int32)
+    if params.selection == "pair":
+        votes = lines[:, 2] if columns == 3 else np.ones(len(lines))
+        return _paired(segments, votes, left_mask, right_mask, shape, params)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slopes = -cos_t / sin_t
+        intercepts = rho / sin_t
     return LaneDetection(
         left=_average(slopes, intercepts, None, left_mask),
         right=_average(slopes, intercepts, None, right_mask),
         n_segments=len(lines),
         n_left=int(left_mask.sum()),
         n_right=int(right_mask.sum()),
+        segments=segments,
+    )
+
+
+def _paired(
+    segments: np.ndarray,
+    weights: np.ndarray,
+    left_mask: np.ndarray,
+    right_mask: np.ndarray,
+    shape: tuple[int, int],
+    params: HoughParams,
+) -> LaneDetection:
+    pair = pair_lanes(segments, weights, left_mask, right_mask, (int(shape[0]), int(shape[1])), params)
+    return LaneDetection(
+        left=pair.left,
+        right=pair.right,
+        n_segments=len(segments),
+        n_left=pair.n_left,
+        n_right=pair.n_right,
+        segments=segments,
+    )
+
+
+def _voted(edges: np.ndarray, params: HoughParams) -> LaneDetection:
+    """The ``vp`` selection: no Hough segments; the chosen lines are the debug segments."""
+    pair = vote_pair(edges, params)
+    height = edges.shape[0]
+    top = params.horizon_fraction * (height - 1)
+    drawn = [
+        [line.x_at(top), top, line.x_at(height - 1), height - 1]
+        for line in (pair.left, pair.right)
+        if line is not None and line.slope != 0.0
+    ]
+    segments = np.asarray(drawn, dtype=np.float64).reshape(-1, 4)
+    segments = np.clip(np.nan_to_num(segments), -1e6, 1e6).astype(np.int32)
+    return LaneDetection(
+        left=pair.left,
+        right=pair.right,
+        n_segments=len(segments),
+        n_left=pair.n_left,
+        n_right=pair.n_right,
         segments=segments,
     )
 
@@ -165,8 +228,14 @@ def detect_lanes(edges: np.ndarray, params: HoughParams | None = None) -> LaneDe
     params = params if params is not None else HoughParams()
     if edges.dtype != np.uint8 or edges.ndim != 2:
         raise ValueError(f"detect_lanes expects a 2-D uint8 edge map, got {edges.dtype} {edges.shape}")
+    if params.selection == "vp":
+        return _voted(edges, params)
     theta_step = math.radians(params.theta_resolution_deg)
     if params.method == "standard":
+        if params.selection == "pair":
+            raw = cv2.HoughLinesWithAccumulator(edges, params.rho_resolution, theta_step, params.threshold)
+            lines = np.empty((0, 3), np.float32) if raw is None else raw
+            return lanes_from_rho_theta(lines, edges.shape, params)
         raw = cv2.HoughLines(edges, params.rho_resolution, theta_step, params.threshold)
         lines = np.empty((0, 2), np.float32) if raw is None else raw
         return lanes_from_rho_theta(lines, edges.shape, params)
@@ -180,4 +249,4 @@ def detect_lanes(edges: np.ndarray, params: HoughParams | None = None) -> LaneDe
     )
     # OpenCV 4 returns (N, 1, 4), OpenCV 5 (N, 4), and both None when nothing is found;
     # lanes_from_segments reshapes to (N, 4).
-    return lanes_from_segments(np.empty((0, 4), np.int32) if raw is None else raw, params)
+    return lanes_from_segments(np.empty((0, 4), np.int32) if raw is None else raw, params, edges.shape)

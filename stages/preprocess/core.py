@@ -1,4 +1,8 @@
-"""Preprocess core: grayscale -> Gaussian blur -> Canny -> ROI mask, the paper's chain.
+"""Preprocess core: grayscale -> Gaussian blur -> Canny -> ROI mask, the paper's chain, and ours beside it.
+
+With ``features = "canny"`` and no CLAHE or yellow lift the chain is the paper's, call for call. The
+other feature maps (``ridge``, ``color``, ``ridge+canny``; see ``PreprocessParams``) are computed on
+the ROI's rows only, since nothing above them is kept, and thinned to line centres.
 
 Pure: numpy in, numpy out, explicit parameters, no bus, clock or config. It runs once per frame, so a
 ``Preprocessor`` keeps its scratch buffers and the ROI mask between calls and only rebuilds them when
@@ -17,7 +21,16 @@ import numpy as np
 
 from .params import PreprocessParams
 
-__all__ = ["PreprocessParams", "Preprocessor", "preprocess", "roi_mask", "roi_top_row"]
+__all__ = [
+    "PreprocessParams",
+    "Preprocessor",
+    "color_mask",
+    "preprocess",
+    "ridge_mask",
+    "roi_mask",
+    "roi_top_row",
+    "run_centres",
+]
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +77,103 @@ def _check_image(image: np.ndarray) -> np.ndarray:
     return image
 
 
+@functools.lru_cache(maxsize=4)
+def _clahe(clip: float, tiles: int) -> cv2.CLAHE:
+    return cv2.createCLAHE(clipLimit=clip, tileGridSize=(tiles, tiles))
+
+
+def run_centres(mask: np.ndarray, min_width: int, max_width: int) -> np.ndarray:
+    """A uint8 map (255) of the centre pixel of every horizontal run of ``mask`` min..max pixels wide.
+
+    Vectorised over the whole map: runs start where a padded row steps 0 -> 1 and end where it steps
+    1 -> 0; in row-major order starts and ends pair up one to one.
+    """
+    height, width = mask.shape
+    padded = np.zeros((height, width + 2), np.int8)
+    padded[:, 1:-1] = mask != 0
+    steps = np.diff(padded, axis=1)
+    start_rows, start_cols = np.nonzero(steps == 1)
+    _, end_cols = np.nonzero(steps == -1)
+    run = end_cols - start_cols
+    keep = (run >= min_width) & (run <= max_width)
+    out = np.zeros((height, width), np.uint8)
+    out[start_rows[keep], (start_cols[keep] + end_cols[keep] - 1) // 2] = 255
+    return out
+
+
+def ridge_mask(gray: np.ndarray, params: PreprocessParams) -> np.ndarray:
+    """Boolean map of thin lines brighter (or darker) than their row's background, brightness-normalised."""
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * params.line_max_width_px + 1, 1))
+    if params.ridge_polarity == "bright":
+        background = cv2.morphologyEx(gray, cv2.MORPH_OPEN, kernel)
+        delta = cv2.subtract(gray, background)
+    else:
+        background = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, kernel)
+        delta = cv2.subtract(background, gray)
+    need = np.maximum(np.float32(params.ridge_min_delta), np.float32(params.ridge_contrast) * background)
+    return (delta >= need) & (delta > 0)
+
+
+def _median_u8(channel: np.ndarray) -> int:
+    """Median of a uint8 array by histogram, far cheaper than a sort for a frame's worth of pixels."""
+    counts = np.bincount(channel.ravel(), minlength=256)
+    return int(np.searchsorted(np.cumsum(counts), (channel.size + 1) // 2))
+
+
+def color_mask(bgr: np.ndarray, params: PreprocessParams) -> np.ndarray:
+    """Boolean map of pixels whose chroma differs from the floor's (the median over ``bgr``) enough.
+
+    Lab's a and b carry the colour apart from its lightness, so the floor's shading does not matter;
+    with ``color_darker`` the pixel must also be darker than the floor by that much.
+    """
+    lab = cv2.cvtColor(bgr, cv2.COLOR_BGR2LAB)
+    a = lab[:, :, 1].astype(np.int32) - _median_u8(lab[:, :, 1])
+    b = lab[:, :, 2].astype(np.int32) - _median_u8(lab[:, :, 2])
+    mask = a * a + b * b >= params.color_min_distance**2
+    if params.color_darker > 0:
+        lightness = lab[:, :, 0]
+        mask &= lightness.astype(np.int32) <= _median_u8(lightness) - params.color_darker
+    return mask
+
+
+def _gray(image: np.ndarray, params: PreprocessParams) -> np.ndarray:
+    """Grey, with the optional yellow lift and CLAHE."""
+    if image.ndim == 3:
+        code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        gray = cv2.cvtColor(image, code)
+        if params.yellow_weight > 0:
+            blue, green, red = image[:, :, 0], image[:, :, 1], image[:, :, 2]
+            yellow = cv2.subtract(cv2.min(red, green), blue)
+            gray = cv2.max(gray, cv2.convertScaleAbs(yellow, alpha=params.yellow_weight))
+    else:
+        gray = image
+    if params.clahe_clip > 0:
+        gray = _clahe(params.clahe_clip, params.clahe_tiles).apply(gray)
+    return gray
+
+
+def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | None) -> np.ndarray:
+    """Our feature maps, on the ROI's rows only; the rows above stay 0."""
+    height, width = image.shape[:2]
+    top = roi_top_row(height, params)
+    band = image[top:]
+    edges = out if out is not None else np.empty((height, width), np.uint8)
+    edges[:top] = 0
+    if params.features == "color":
+        colour = band if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
+        mask = color_mask(colour[:, :, :3], params)
+        edges[top:] = run_centres(mask, params.line_min_width_px, params.line_max_width_px)
+    else:
+        gray = _gray(band, params)
+        if params.blur_kernel > 1:
+            gray = cv2.GaussianBlur(gray, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
+        lines = run_centres(ridge_mask(gray, params), params.line_min_width_px, params.line_max_width_px)
+        if params.features == "ridge+canny":
+            cv2.bitwise_or(lines, cv2.Canny(gray, params.canny_low, params.canny_high), dst=lines)
+        edges[top:] = lines
+    return edges
+
+
 def _edges(
     image: np.ndarray,
     params: PreprocessParams,
@@ -75,6 +185,15 @@ def _edges(
     height, width = image.shape[:2]
     if out is not None and (out.shape != (height, width) or out.dtype != np.uint8):
         raise ValueError(f"out must be uint8 of shape {(height, width)}, got {out.dtype} {out.shape}")
+    if params.features != "canny" or params.clahe_clip > 0 or params.yellow_weight > 0:
+        if params.features == "canny":
+            edges = _canny_ours(image, params, out)
+        else:
+            edges = _features(image, params, out)
+        mask = _cached_mask(height, width, params)
+        if mask is not None:
+            cv2.bitwise_and(edges, mask, dst=edges)
+        return edges
     if image.ndim == 3:
         code = cv2.COLOR_BGR2GRAY if image.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
         gray = cv2.cvtColor(image, code, dst=gray_buf)
@@ -87,6 +206,16 @@ def _edges(
     mask = _cached_mask(height, width, params)
     if mask is not None:
         cv2.bitwise_and(edges, mask, dst=edges)
+    return edges
+
+
+def _canny_ours(image: np.ndarray, params: PreprocessParams, out: np.ndarray | None) -> np.ndarray:
+    """Canny after our grey (yellow lift, CLAHE): the paper's edges on a better-lit image."""
+    gray = _gray(image, params)
+    if params.blur_kernel > 1:
+        gray = cv2.GaussianBlur(gray, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
+    edges = cv2.Canny(gray, params.canny_low, params.canny_high, edges=out)
+    edges[: roi_top_row(image.shape[0], params)] = 0
     return edges
 
 

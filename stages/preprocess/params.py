@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+FEATURES = ("canny", "ridge", "ridge+canny", "color")
+POLARITIES = ("bright", "dark")
+
 
 @dataclass(frozen=True)
 class PreprocessParams:
@@ -12,6 +15,24 @@ class PreprocessParams:
     The ROI is a trapezoid: rows from ``roi_top_row`` to the bottom, ``roi_bottom_width_fraction`` of
     the width at the bottom row, narrowing (or widening) linearly to ``roi_top_width_fraction`` at the
     top row, centred. Both widths at 1.0 give the paper's full-width rectangle over the bottom half.
+
+    ``features`` picks what the Hough stage sees; every choice but ``canny`` (the paper's) is ours and
+    off by default, so the paper preset's output is unchanged:
+
+    - ``ridge``: a brightness-normalised thin-line filter. A pixel is on a line when it stands out from
+      the background around it on its row (a morphological opening, or closing for dark lines, over
+      ``2 * line_max_width_px + 1`` columns) by at least ``ridge_min_delta`` grey levels and by
+      ``ridge_contrast`` of that background, so a faded line in sunlight and a bright one in shadow
+      pass alike, while the edges of cars, shadows and kerbs (steps, not lines) do not.
+    - ``color``: pixels whose colour (Lab chroma) differs from the floor's by ``color_min_distance``,
+      the floor's being the median over the ROI; made for tape on a uniformly coloured floor. With
+      ``color_darker`` > 0 they must also be that much darker (L) than the floor, which drops glare.
+    - ``ridge+canny``: both maps together.
+
+    Both new maps are thinned to the centres of their horizontal runs between ``line_min_width_px``
+    and ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two
+    edges, and blobs wider than a line give nothing. ``clahe_clip`` > 0 equalises contrast locally
+    first (shadows, night); ``yellow_weight`` > 0 lifts yellow paint, which is dark in plain grey.
     """
 
     blur_kernel: int = 5  # ours: the paper names a Gaussian blur but no kernel; 5x5 is the usual choice
@@ -21,6 +42,17 @@ class PreprocessParams:
     roi_top_fraction: float = 0.5  # the paper: the top half is masked out
     roi_top_width_fraction: float = 1.0  # 1.0 = the paper's rectangle; < 1 narrows the top (dashcams)
     roi_bottom_width_fraction: float = 1.0  # 1.0 = the paper's rectangle
+    features: str = "canny"  # the paper: Canny edges
+    clahe_clip: float = 0.0  # ours, off: CLAHE clip limit; 0 leaves the grey image as it is
+    clahe_tiles: int = 8  # ours: CLAHE grid, tiles per side
+    yellow_weight: float = 0.0  # ours, off: grey = max(grey, weight * (min(R, G) - B))
+    ridge_polarity: str = "bright"  # ours: "bright" lines on a darker road, or "dark" ones (tape)
+    ridge_min_delta: int = 12  # ours: grey levels a line pixel stands above its background
+    ridge_contrast: float = 0.15  # ours: ... and this fraction of the background's brightness
+    color_min_distance: float = 30.0  # ours: Lab chroma distance from the floor's colour
+    color_darker: float = 0.0  # ours: Lab lightness a tape pixel lies below the floor's; 0 = any
+    line_min_width_px: int = 1  # ours: narrowest run kept, at the working size
+    line_max_width_px: int = 12  # ours: widest run kept (and the ridge filter's reach)
 
     def __post_init__(self) -> None:
         if self.blur_kernel < 0 or (self.blur_kernel > 1 and self.blur_kernel % 2 == 0):
@@ -38,8 +70,30 @@ class PreprocessParams:
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
                 raise ValueError(f"{name} must be in (0, 1], got {value}")
+        if self.features not in FEATURES:
+            raise ValueError(f"features must be one of {', '.join(FEATURES)}, got {self.features!r}")
+        if self.ridge_polarity not in POLARITIES:
+            raise ValueError(f"ridge_polarity must be one of {', '.join(POLARITIES)}, got {self.ridge_polarity!r}")
+        if self.clahe_clip < 0 or self.clahe_tiles < 1:
+            raise ValueError(f"clahe_clip must be >= 0 and clahe_tiles >= 1, got {self.clahe_clip}, {self.clahe_tiles}")
+        if self.yellow_weight < 0:
+            raise ValueError(f"yellow_weight must be >= 0, got {self.yellow_weight}")
+        if not 0 <= self.ridge_min_delta <= 255 or self.ridge_contrast < 0:
+            raise ValueError("ridge_min_delta must be in [0, 255] and ridge_contrast >= 0")
+        if self.color_min_distance < 0 or self.color_darker < 0:
+            raise ValueError("color_min_distance and color_darker must be >= 0")
+        if not 1 <= self.line_min_width_px <= self.line_max_width_px:
+            raise ValueError(
+                "line widths must satisfy 1 <= line_min_width_px <= line_max_width_px, "
+                f"got {self.line_min_width_px} and {self.line_max_width_px}"
+            )
 
     @property
     def is_rectangle(self) -> bool:
         """True for the paper's full-width ROI, which masking by rows alone can apply."""
         return self.roi_top_width_fraction == 1.0 and self.roi_bottom_width_fraction == 1.0
+
+    @property
+    def needs_color(self) -> bool:
+        """True when the chain reads colour beyond plain grey (yellow lift or the tape mask)."""
+        return self.yellow_weight > 0 or self.features == "color"
