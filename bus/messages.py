@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -430,6 +430,3 @@ def schemas() -> list[dict[str, Any]]:
     """Every message layout, for recorders and docs."""
     return [m.SPEC.describe() for m in MESSAGE_TYPES]
 
-
-def field_names(cls: type[Message]) -> list[str]:
-    return [f.name for f in fields(cls) if f.name != "header"]
