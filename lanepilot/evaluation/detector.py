@@ -31,6 +31,7 @@ class Detection:
     image_size: tuple[int, int]
     ms: float
     raw: LaneDetection
+    roi_top: int = 0
 
     def x_at(self, side: str, y_image: float) -> float | None:
         """x in image pixels where this side's lane crosses image row ``y_image``; None if no lane."""
@@ -41,6 +42,10 @@ class Detection:
         sy = self.image_size[1] / self.work_size[1]
         x = line.x_at(y_image / sy)
         return float(x * sx) if np.isfinite(x) else None
+
+    def roi_top_in_image(self) -> float:
+        """The ROI's top row in image pixels."""
+        return self.roi_top * self.image_size[1] / self.work_size[1]
 
     def line_in_image(self, side: str) -> Line | None:
         """This side's lane in image pixels."""
@@ -78,6 +83,7 @@ class Detector:
             image_size=(image.shape[1], image.shape[0]),
             ms=ms,
             raw=found,
+            roi_top=self.roi_top(),
         )
 
     def edges(self, image: np.ndarray) -> np.ndarray:

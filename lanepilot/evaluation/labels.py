@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,8 @@ __all__ = [
     "TUSIMPLE_NATIVE_SIZE",
     "discover",
     "ego_rows",
+    "finite",
+    "group_by_source",
     "load_culane",
     "load_ego_lanes",
     "load_tusimple",
@@ -263,9 +266,10 @@ def _raw_frame(
         relative = image.relative_to(root)
     except ValueError:
         relative = Path(image.name)
+    known = {name for _, name in SOURCE_NAMES}
     return FrameLabel(
         image=image,
-        source=source_of(relative) if source_of(relative) in {n for _, n in SOURCE_NAMES} else fmt,
+        source=source_of(relative) if source_of(relative) in known else fmt,
         label_format=fmt + ("-scaled" if scaled else ""),
         width=width,
         height=height,
@@ -284,6 +288,17 @@ def _looks_like_tusimple(path: Path) -> bool:
     return isinstance(record, dict) and {"lanes", "h_samples", "raw_file"} <= record.keys()
 
 
+def _files(root: Path, suffix: str) -> list[Path]:
+    """Files below ``root`` ending in ``suffix``, sorted, following symlinked folders (unlike rglob)."""
+    found = [
+        Path(folder) / name
+        for folder, _, names in os.walk(root, followlinks=True)
+        for name in names
+        if name.endswith(suffix)
+    ]
+    return sorted(found)
+
+
 def discover(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> list[FrameLabel]:
     """Every labelled frame below ``root``, one label each: ``ego_lanes.jsonl`` first, else the raw format.
 
@@ -295,10 +310,10 @@ def discover(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> l
         for frame in load_ego_lanes(ego):
             chosen.setdefault(frame.key, frame)
     raw: list[FrameLabel] = []
-    for path in sorted(root.rglob("*.json")):
+    for path in _files(root, ".json"):
         if _looks_like_tusimple(path):
             raw.extend(load_tusimple(path, root, size_of))
-    for path in sorted(root.rglob("*.lines.txt")):
+    for path in _files(root, ".lines.txt"):
         frame = load_culane(path, root, size_of)
         if frame is not None:
             raw.append(frame)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -15,7 +16,7 @@ import numpy as np
 from .runner import FrameResult, SourceRun
 from .scoring import Rate, SourceSummary
 
-__all__ = ["format_table", "write_overlays", "write_results"]
+__all__ = ["draw", "format_table", "write_overlays", "write_results"]
 
 log = logging.getLogger(__name__)
 
@@ -95,12 +96,11 @@ def draw(image: np.ndarray, result: FrameResult) -> np.ndarray:
     thick = max(2, width // 400)
     detection = result.detection
     if detection is not None:
-        top = min(r.y for r in result.label.rows) - 0.15 * height
         for side in ("left", "right"):
             line = detection.line_in_image(side)
             if line is None or line.slope == 0:
                 continue
-            y0, y1 = max(0.0, top), float(height - 1)
+            y0, y1 = detection.roi_top_in_image(), float(height - 1)
             p0 = (int(round(line.x_at(y0))), int(round(y0)))
             p1 = (int(round(line.x_at(y1))), int(round(y1)))
             cv2.line(out, p0, p1, RED, thick, cv2.LINE_AA)
@@ -114,7 +114,10 @@ def draw(image: np.ndarray, result: FrameResult) -> np.ndarray:
             cv2.line(out, (centre[0] - tol, row.y), (centre[0] + tol, row.y), GREEN, max(1, thick // 2))
     s = result.score
     text = f"L {s.found_left} R {s.found_right} err {'-' if s.error_pct is None else f'{s.error_pct:.1f}%'}"
-    cv2.putText(out, text, (10, 30), cv2.FONT_HERSHEY_SIMPLEX, max(0.6, width / 1000), (255, 255, 255), 2)
+    scale = max(0.6, width / 1000)
+    (tw, th), _ = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 2)
+    cv2.rectangle(out, (0, 0), (tw + 20, th + 20), (0, 0, 0), -1)
+    cv2.putText(out, text, (10, th + 10), cv2.FONT_HERSHEY_SIMPLEX, scale, (255, 255, 255), 2)
     if width > _OVERLAY_MAX_WIDTH:
         scale = _OVERLAY_MAX_WIDTH / width
         out = cv2.resize(out, (_OVERLAY_MAX_WIDTH, int(round(height * scale))), interpolation=cv2.INTER_AREA)
@@ -122,7 +125,12 @@ def draw(image: np.ndarray, result: FrameResult) -> np.ndarray:
 
 
 def write_overlays(folder: Path, runs: Sequence[SourceRun], root: Path) -> int:
-    """An overlay image of every failed frame (some labelled lane not found); returns how many."""
+    """An overlay image of every failed frame (some labelled lane not found); returns how many.
+
+    ``folder`` is eval's own: it is emptied first, so overlays of an earlier run never mix in.
+    """
+    if folder.is_dir():
+        shutil.rmtree(folder)
     count = 0
     for run in runs:
         failed = [r for r in run.frames if r.score.failed and r.detection is not None]

@@ -61,6 +61,9 @@ class HoughParams:
 
     ``straddle`` (both searches) keeps only pairs whose lines meet the bottom row on either side of the
     frame's centre column: with the camera on the car's centre line, the ego lane is the one under it.
+    ``width_prior`` > 0 (``vp``) scales a pair's votes by ``exp(-width_prior * z**2)``, z being how far
+    its width lies from the middle of ``lane_width_range`` in half-ranges: one camera sees one lane
+    width, so a pair far from it needs more evidence.
     """
 
     method: str = "probabilistic"  # ours: the paper says "Hough"; HoughLinesP is the issue's default
@@ -82,6 +85,7 @@ class HoughParams:
     single_side: bool = True  # ours ("pair"): with no valid pair, report the stronger side alone
     vp_range: tuple[float, float] = (0.2, 0.8)  # ours ("vp"): where the vanishing point may lie, of the width
     straddle: bool = False  # ours ("pair", "vp"): the pair must straddle the frame's centre at the bottom row
+    width_prior: float = 0.0  # ours ("vp"), off: weight of a Gaussian lane-width prior centred on the range
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -102,5 +106,7 @@ class HoughParams:
             raise ValueError(f"horizon_fraction must be in [0, 1), got {self.horizon_fraction}")
         if self.vp_tolerance < 0 or self.cluster_tolerance <= 0 or self.min_support < 0:
             raise ValueError("vp_tolerance and min_support must be >= 0, cluster_tolerance > 0")
+        if self.width_prior < 0:
+            raise ValueError(f"width_prior must be >= 0, got {self.width_prior}")
         if self.max_candidates < 1:
             raise ValueError(f"max_candidates must be >= 1, got {self.max_candidates}")

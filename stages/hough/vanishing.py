@@ -7,10 +7,14 @@ bottom-row x of the line through it and that point: a (vanishing x, bottom x) ac
 one ``bincount``. Sparse evidence (Botts' dots, worn dashes) that ``HoughLinesP`` cannot join into
 segments still adds up here, and clutter that does not point at the vanishing point spreads out.
 
-The pair is the best left and right peak of one vanishing point whose lines lie in their angle bands
-and whose width at the bottom row is a lane's. Each chosen line is then refitted by least squares to
-the pixels near it (outliers left out), so a lane need not pass exactly through the grid point.
-Everything is vectorised over pixels and grid cells.
+The pair is the best left and right peak whose vanishing points agree (within ``vp_tolerance``), whose
+lines lie in their angle bands and whose width at the bottom row is a lane's (``lane_width_range``,
+optionally weighed by a width prior, and ``straddle``: the lane under the camera). The stronger line
+needs ``min_support`` votes, the weaker a quarter of it: a faded line beside a clear one, pinned down
+by the shared vanishing point and the width. Each chosen line is then refitted by weighted least
+squares to the pixels near it, one per row (outliers left out), so a lane need not pass exactly
+through the grid point, and the checks are made again on the refitted pair. Everything is vectorised
+over pixels and grid cells.
 """
 
 from __future__ import annotations
@@ -28,13 +32,15 @@ __all__ = ["vote_pair"]
 # Pixels this close to the horizon (a fraction of the horizon-to-bottom span) are left out: their
 # votes swing across the bottom row with every pixel of noise.
 _NEAR_HORIZON = 0.08
+# The weaker line of a pair needs this fraction of min_support.
+_WEAK_SIDE = 0.25
+# Pairs tried, best first, before giving up on a pair.
+_PAIRS_TRIED = 5
 # Peaks kept per side and vanishing point before the pair search.
 _PEAKS = 4
 # A refit needs this many inlier pixels spread over this share of the rows below the horizon.
 _REFIT_MIN_PIXELS = 8
 _REFIT_MIN_SPAN = 0.15
-_REFIT_DEPTH_POWER = 1.0
-_REFIT_MIN_DEPTH = 0.5
 
 
 def _band_limits(band: tuple[float, float], dy: float) -> tuple[float, float]:
@@ -55,7 +61,7 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
     for reach in (2.0 * tol, tol):
         expected = (ys - line.intercept) / line.slope
         miss = np.abs(xs - expected)
-        near = np.flatnonzero((miss <= np.maximum(1.0, reach * depth)) & (depth >= _REFIT_MIN_DEPTH))
+        near = np.flatnonzero(miss <= np.maximum(1.0, reach * depth))
         # One pixel per row, the nearest: a horizontal edge crossing the line must not outvote it.
         order = near[np.lexsort((miss[near], ys[near]))]
         _, first = np.unique(ys[order], return_index=True)
@@ -63,11 +69,20 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
         if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
             return line
         # Near rows weigh more: they are where the car is, and where a curve bends a straight line least.
-        a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near] ** _REFIT_DEPTH_POWER)
+        a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near])
         if a == 0.0:
             return line
         line = Line(1.0 / a, -b / a)
     return line
+
+
+def _still_a_pair(left: Line, right: Line, width: int, y_b: float, params: HoughParams) -> bool:
+    """The width and straddle checks, on refitted lines."""
+    xl, xr = left.x_at(y_b), right.x_at(y_b)
+    lane = xr - xl
+    if not (math.isfinite(lane) and params.lane_width_range[0] * width <= lane <= params.lane_width_range[1] * width):
+        return False
+    return not params.straddle or (xl < 0.5 * width < xr)
 
 
 def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
@@ -105,9 +120,9 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
     near_r, far_r = _band_limits(params.right_band_deg, dy)
     left_ok = (offset < 0) & (-offset >= near_l) & (-offset <= far_l)
     right_ok = (offset > 0) & (offset >= near_r) & (offset <= far_r)
-    min_votes = max(1.0, params.min_support * height)
-    score_l = np.where(left_ok & (acc >= min_votes), acc, 0.0)
-    score_r = np.where(right_ok & (acc >= min_votes), acc, 0.0)
+    min_votes = params.min_support * height
+    score_l = np.where(left_ok, acc, 0.0)
+    score_r = np.where(right_ok, acc, 0.0)
 
     # Top peaks per side and vanishing point, then every left/right combination of them whose
     # vanishing points agree: the right line may meet the horizon row up to vp_tolerance of the width
@@ -122,9 +137,13 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
     lane_width = xr[None, :] - xl[:, None]
     gap = hr[None, :] - hl[:, None]
     w_lo, w_hi = params.lane_width_range
+    # The stronger line must have min_support; the other only a fraction of it, since the vanishing
+    # point and the width already pin it down (a faded line beside a clear one).
+    strong = np.maximum(sl[:, None], sr[None, :]) >= max(min_votes, 1e-9)
+    weak = np.minimum(sl[:, None], sr[None, :]) >= max(_WEAK_SIDE * min_votes, 1e-9)
     ok = (
-        (sl[:, None] > 0)
-        & (sr[None, :] > 0)
+        strong
+        & weak
         & (lane_width >= w_lo * width)
         & (lane_width <= w_hi * width)
         & (gap >= -step - 1e-9)
@@ -138,21 +157,27 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
         return _refit(xs, ys, Line.through(vp, y_h, xb, y_b), y_h, y_b, tol)
 
     if ok.any():
-        total = np.where(ok, sl[:, None] + sr[None, :], -1.0)
-        i, j = np.unravel_index(int(np.argmax(total)), total.shape)
-        return PairResult(
-            left=line_to(float(hl[i]), float(xl[i])),
-            right=line_to(float(hr[j]), float(xr[j])),
-            n_left=int(sl[i]),
-            n_right=int(sr[j]),
-        )
+        total = sl[:, None] + sr[None, :]
+        if params.width_prior > 0:
+            # A lane's width varies little for one camera: pairs far from the middle of the range
+            # must earn it with more votes (a Gaussian prior, the range's half-width as its scale).
+            mid, half = 0.5 * (w_lo + w_hi) * width, max(0.5 * (w_hi - w_lo) * width, 1e-9)
+            total = total * np.exp(-params.width_prior * ((lane_width - mid) / half) ** 2)
+        total = np.where(ok, total, -np.inf)
+        # Best pairs first; the refit moves lines a little, so the checks are made again after it.
+        for flat_index in np.argsort(-total, axis=None)[: min(_PAIRS_TRIED, int(ok.sum()))]:
+            i, j = np.unravel_index(int(flat_index), total.shape)
+            left = line_to(float(hl[i]), float(xl[i]))
+            right = line_to(float(hr[j]), float(xr[j]))
+            if _still_a_pair(left, right, width, y_b, params):
+                return PairResult(left=left, right=right, n_left=int(round(sl[i])), n_right=int(round(sr[j])))
     if not params.single_side:
         return empty
     best_l, best_r = float(score_l.max()), float(score_r.max())
-    if best_l <= 0 and best_r <= 0:
+    if max(best_l, best_r) < max(min_votes, 1e-9):
         return empty
     side_score = score_l if best_l >= best_r else score_r
     v, b = np.unravel_index(int(np.argmax(side_score)), side_score.shape)
     line = line_to(float(vps[v]), float(centres[b]))
-    votes = int(side_score[v, b])
+    votes = int(round(side_score[v, b]))
     return PairResult(line, None, votes, 0) if best_l >= best_r else PairResult(None, line, 0, votes)

@@ -52,7 +52,8 @@ def roi_mask(height: int, width: int, params: PreprocessParams) -> np.ndarray:
         * (params.roi_top_width_fraction + (params.roi_bottom_width_fraction - params.roi_top_width_fraction) * t)
     )
     cols = np.arange(width, dtype=np.float64)[None, :]
-    inside = (np.abs(cols - 0.5 * (width - 1)) <= half) & (rows >= top)
+    bottom = math.floor(height * params.roi_bottom_fraction + 0.5)
+    inside = (np.abs(cols - 0.5 * (width - 1)) <= half) & (rows >= top) & (rows < bottom)
     return np.where(inside, np.uint8(255), np.uint8(0))
 
 
@@ -102,16 +103,23 @@ def run_centres(mask: np.ndarray, min_width: int, max_width: int) -> np.ndarray:
 
 
 def ridge_mask(gray: np.ndarray, params: PreprocessParams) -> np.ndarray:
-    """Boolean map of thin lines brighter (or darker) than their row's background, brightness-normalised."""
-    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * params.line_max_width_px + 1, 1))
-    if params.ridge_polarity == "bright":
-        background = cv2.morphologyEx(gray, cv2.MORPH_OPEN, kernel)
-        delta = cv2.subtract(gray, background)
-    else:
-        background = cv2.morphologyEx(gray, cv2.MORPH_CLOSE, kernel)
-        delta = cv2.subtract(background, gray)
-    need = np.maximum(np.float32(params.ridge_min_delta), np.float32(params.ridge_contrast) * background)
-    return (delta >= need) & (delta > 0)
+    """Boolean map of thin lines brighter (or darker) than the road on both sides, brightness-normalised.
+
+    A pixel is on a line when the pixels ``d = line_max_width_px // 2 + 1`` columns to its left and
+    to its right are both darker (brighter, for dark lines) than it by ``ridge_min_delta`` grey levels
+    and by ``ridge_contrast`` of the brighter of the two. Asking both sides is what rejects a step
+    (a shadow's edge, a kerb, a car's side, a ramp of light), which a one-sided edge detector keeps.
+    """
+    d = params.line_max_width_px // 2 + 1
+    g = gray.astype(np.int16)
+    if params.ridge_polarity == "dark":
+        g = 255 - g
+    padded = np.pad(g, ((0, 0), (d, d)), mode="edge")
+    left = padded[:, : -2 * d]
+    right = padded[:, 2 * d :]
+    rise = np.minimum(g - left, g - right)
+    need = np.maximum(params.ridge_min_delta, params.ridge_contrast * np.maximum(left, right))
+    return (rise >= need) & (rise > 0)
 
 
 def _median_u8(channel: np.ndarray) -> int:

@@ -15,14 +15,15 @@ class PreprocessParams:
     The ROI is a trapezoid: rows from ``roi_top_row`` to the bottom, ``roi_bottom_width_fraction`` of
     the width at the bottom row, narrowing (or widening) linearly to ``roi_top_width_fraction`` at the
     top row, centred. Both widths at 1.0 give the paper's full-width rectangle over the bottom half.
+    ``roi_bottom_fraction`` < 1 (ours) also masks the rows below it, where a car's bonnet shows.
 
     ``features`` picks what the Hough stage sees; every choice but ``canny`` (the paper's) is ours and
     off by default, so the paper preset's output is unchanged:
 
-    - ``ridge``: a brightness-normalised thin-line filter. A pixel is on a line when it stands out from
-      the background around it on its row (a morphological opening, or closing for dark lines, over
-      ``2 * line_max_width_px + 1`` columns) by at least ``ridge_min_delta`` grey levels and by
-      ``ridge_contrast`` of that background, so a faded line in sunlight and a bright one in shadow
+    - ``ridge``: a brightness-normalised thin-line filter. A pixel is on a line when the road
+      ``line_max_width_px // 2 + 1`` columns to its left and to its right is darker (brighter, with
+      ``ridge_polarity = "dark"``) on both sides, by at least ``ridge_min_delta`` grey levels and by
+      ``ridge_contrast`` of the brighter side, so a faded line in sunlight and a bright one in shadow
       pass alike, while the edges of cars, shadows and kerbs (steps, not lines) do not.
     - ``color``: pixels whose colour (Lab chroma) differs from the floor's by ``color_min_distance``,
       the floor's being the median over the ROI; made for tape on a uniformly coloured floor. With
@@ -42,6 +43,7 @@ class PreprocessParams:
     roi_top_fraction: float = 0.5  # the paper: the top half is masked out
     roi_top_width_fraction: float = 1.0  # 1.0 = the paper's rectangle; < 1 narrows the top (dashcams)
     roi_bottom_width_fraction: float = 1.0  # 1.0 = the paper's rectangle
+    roi_bottom_fraction: float = 1.0  # 1.0 = the paper's (to the last row); < 1 leaves out a bonnet
     features: str = "canny"  # the paper: Canny edges
     clahe_clip: float = 0.0  # ours, off: CLAHE clip limit; 0 leaves the grey image as it is
     clahe_tiles: int = 8  # ours: CLAHE grid, tiles per side
@@ -66,6 +68,10 @@ class PreprocessParams:
             )
         if not 0.0 <= self.roi_top_fraction < 1.0:
             raise ValueError(f"roi_top_fraction must be in [0, 1), got {self.roi_top_fraction}")
+        if not self.roi_top_fraction < self.roi_bottom_fraction <= 1.0:
+            raise ValueError(
+                f"roi_bottom_fraction must be in (roi_top_fraction, 1], got {self.roi_bottom_fraction}"
+            )
         for name in ("roi_top_width_fraction", "roi_bottom_width_fraction"):
             value = getattr(self, name)
             if not 0.0 < value <= 1.0:
@@ -91,9 +97,8 @@ class PreprocessParams:
     @property
     def is_rectangle(self) -> bool:
         """True for the paper's full-width ROI, which masking by rows alone can apply."""
-        return self.roi_top_width_fraction == 1.0 and self.roi_bottom_width_fraction == 1.0
-
-    @property
-    def needs_color(self) -> bool:
-        """True when the chain reads colour beyond plain grey (yellow lift or the tape mask)."""
-        return self.yellow_weight > 0 or self.features == "color"
+        return (
+            self.roi_top_width_fraction == 1.0
+            and self.roi_bottom_width_fraction == 1.0
+            and self.roi_bottom_fraction == 1.0
+        )
