@@ -50,8 +50,11 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
             time.sleep(9.0)
             window = sim.since(start)
             stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
-            driving = [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in stats if v and not wd and (lpwm or rpwm)]
-            assert len(driving) > 40, window[-20:]
+            # A status line can fall between a new value and the PID's next 20 ms sample; judge only
+            # lines whose value was already the last one a status line (100 ms) earlier.
+            settled = [cur for prev, cur in zip(stats, stats[1:], strict=False) if prev[0] == cur[0]]
+            driving = [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in settled if v and not wd and (lpwm or rpwm)]
+            assert len(driving) > 20, window[-20:]
             values = [v for v, _, _ in driving]
             assert min(values) <= 30 and max(values) >= 70, "the synthetic road must sweep the command"
             left_turns = [(lpwm, rpwm) for v, lpwm, rpwm in driving if v < 50]
