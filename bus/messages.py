@@ -115,7 +115,7 @@ class Message:
         body = spec.body.pack(*values)
         if spec.blob is None:
             return head + body
-        return b"".join((head, body, _blob_bytes(getattr(self, spec.blob))))
+        return b"".join((head, body, _blob_view(getattr(self, spec.blob))))
 
     @classmethod
     def decode(cls: type[M], payload: bytes | bytearray | memoryview) -> M:
@@ -162,6 +162,16 @@ def _from_wire(value: Any, fmt: str) -> Any:
 def _blob_bytes(value: Any) -> bytes:
     if isinstance(value, np.ndarray):
         return value.tobytes()
+    return bytes(value)
+
+
+def _blob_view(value: Any) -> bytes | bytearray | memoryview:
+    """The blob's bytes without a copy: an array (a frame's pixels) is joined into the payload straight
+    from its own memory instead of through ``tobytes()``, which would copy 230 KB a frame once more."""
+    if isinstance(value, np.ndarray):
+        return memoryview(np.ascontiguousarray(value)).cast("B")
+    if isinstance(value, bytes | bytearray | memoryview):
+        return value
     return bytes(value)
 
 
@@ -423,7 +433,31 @@ class Telemetry(Message):
     receive_ns: int = 0
 
 
-MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats, Telemetry)
+@dataclass
+class ViewFrame(Message):
+    """The web view's picture of one frame: the camera frame with its overlays and the edge map, as JPEGs.
+
+    Rendered on the car only while someone watches (the renderer's publisher has matching subscribers),
+    so a viewer on another machine receives some 20 KB a frame instead of the raw pixels.
+    """
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(
+        9, "ViewFrame", 1,
+        _GEOMETRY + (FieldSpec("camera_bytes", "I", "length of the camera JPEG at the start of the blob"),),
+        blob="jpeg", blob_doc="the camera JPEG (overlays drawn), then the edge map JPEG",
+    )
+    width: int = 0
+    height: int = 0
+    camera_bytes: int = 0
+    jpeg: bytes = b""
+
+    def validate(self) -> None:
+        if self.camera_bytes > len(self.jpeg):
+            raise DecodeError(f"ViewFrame: camera_bytes {self.camera_bytes} of {len(self.jpeg)}")
+
+
+MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats, Telemetry,
+                                            ViewFrame)
 
 
 def schemas() -> list[dict[str, Any]]:

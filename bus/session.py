@@ -2,12 +2,19 @@
 
 Topologies on one board:
 
-- ``router`` (default): the launcher starts one Zenoh router per board first; it listens on loopback.
-  Every stage is a client that connects to it. Stages never listen, so nothing but the router is
-  reachable, and on two boards only the routers link (and hold TLS and access control).
-- ``peer``: a peer mesh. A seed peer (the same process slot as the router) listens on loopback; stages
-  are peers that connect to it, listen on an ephemeral loopback port, and learn of each other by gossip,
-  then talk directly.
+- ``peer`` (the default on one board): a peer mesh. A seed peer (the hub, started first by the
+  launcher) listens on loopback; stages are peers that connect to it, listen on an ephemeral loopback
+  port, learn of each other by gossip, then talk directly. Tools joining as clients of the hub
+  (viewers, recorders, ``lanepilot arm``) still see every topic.
+- ``router``: the launcher starts one Zenoh router per board first; it listens on loopback. Every
+  stage is a client that connects to it. Stages never listen, so nothing but the router is reachable.
+  Two boards always use it: only the routers link, and they hold TLS and access control.
+
+The default was chosen by the perf suite (``lanepilot perf``, perf/README.md), both run side by side
+on two cores. The peer mesh saves the router's relay on every message, a sixth of the pipeline's
+CPU at 30 fps: against the router it measured 4-6 % less CPU per frame in total, 8-40 % more frames/s
+unpaced, 20 MB less PSS and a slightly earlier first command; the median latencies were within noise
+of each other. Nothing but loopback is reachable in either.
 
 Multicast scouting is off in both: stages find each other only through the configured endpoints.
 Shared memory is on, with Zenoh's transport optimisation so large payloads (frames, edges) travel
@@ -27,7 +34,7 @@ TOPOLOGIES = ("router", "peer")
 
 @dataclass(frozen=True)
 class BusConfig:
-    topology: str = "router"
+    topology: str = "peer"
     router_endpoint: str = "tcp/127.0.0.1:7447"
     shared_memory: bool = True
     shm_threshold_bytes: int = 4096
@@ -39,6 +46,8 @@ class BusConfig:
     """Endpoints the router connects to (the other board's router)."""
     pack_edges: bool = False
     """Bit-pack edge maps (8x fewer bytes); worth it across a network, not through shared memory."""
+    gray_frames: bool = True
+    """Frames go on the bus as luma only (77 KB, not 230 KB) when preprocessing reads no colour."""
     retry_max_ms: int = 500
     lease_ms: int = 10000
     board: str = "single"
@@ -60,6 +69,8 @@ class BusConfig:
         tls = [bool(self.tls_ca), bool(self.tls_cert), bool(self.tls_key)]
         if any(tls) and not all(tls):
             raise ValueError("tls_ca, tls_cert and tls_key must be given together")
+        if self.link_endpoint and self.topology != "router":
+            raise ValueError("two boards link their routers: set topology = \"router\" with a link_endpoint")
         if self.link_endpoint and not self.link_endpoint.startswith(("tls/", "tcp/", "quic/")):
             raise ValueError(f"link_endpoint {self.link_endpoint!r}: expected tls/HOST:PORT (or tcp/ on a trusted LAN)")
 

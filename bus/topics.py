@@ -9,7 +9,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from lanepilot.bus.messages import Control, Edges, Frame, Lanes, Message, SerialDecision, Stats, Steering, Telemetry
+from lanepilot.bus.messages import (
+    Control,
+    Edges,
+    Frame,
+    Lanes,
+    Message,
+    SerialDecision,
+    Stats,
+    Steering,
+    Telemetry,
+    ViewFrame,
+)
 
 KEY_ROOT = "lanepilot"
 
@@ -55,8 +66,13 @@ DECISIONS = Topic("decisions", "serial/decision", SerialDecision, 30.0, Delivery
 CONTROL = Topic("control", "control/command", Control, 0.0, Delivery.COMMAND)
 STATS = Topic("stats", "stats/*", Stats, 1.0, Delivery.LATEST)
 TELEMETRY = Topic("telemetry", "serial/telemetry", Telemetry, 10.0, Delivery.LATEST)
+SIM_CAMERA = Topic("sim_camera", "sim/camera", Frame, 30.0, Delivery.LATEST)
+"""The simulator's camera (640x480): the capture stage's ``sim`` source republishes it as ``frames``."""
+VIEW = Topic("view", "view/frame", ViewFrame, 0.0, Delivery.LATEST)
+"""The web view's rendered frames (lanepilot/view): published only while someone watches, so no rate."""
 
-TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS, TELEMETRY)}
+TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS, TELEMETRY,
+                                                SIM_CAMERA, VIEW)}
 
 
 def stats_key(vehicle: str, stage: str) -> str:

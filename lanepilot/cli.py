@@ -102,7 +102,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         from lanepilot.inprocess import run_in_process
 
         return run_in_process(config, trace=args.trace, status=not args.quiet)
-    return Launcher(config, board=board, trace=args.trace, status=not args.quiet).run()
+    return Launcher(config, board=board, trace=args.trace, status=not args.quiet,
+                    companions=frozenset(getattr(args, "companions", ()))).run()
 
 
 def cmd_config(args: argparse.Namespace) -> int:
@@ -168,9 +169,36 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         register(sub)
+    from lanepilot.simulate import register as register_sim
+
+    register_sim(sub)
     from lanepilot.evaluation import register as register_eval
 
     register_eval(sub)
+    from lanepilot.record import register as register_record
+
+    register_record(sub)
+    from lanepilot.replay import register as register_replay
+
+    register_replay(sub)
+    from lanepilot.top import register as register_top
+
+    register_top(sub)
+    from lanepilot.params import register as register_param
+
+    register_param(sub)
+    from lanepilot.view import register as register_view
+
+    register_view(sub)
+    from lanepilot.doctor import register as register_doctor
+
+    register_doctor(sub)
+    from lanepilot.calibrate import register as register_calibrate
+
+    register_calibrate(sub)
+    from lanepilot.perf.cli import register as register_perf
+
+    register_perf(sub)
     return parser
 
 

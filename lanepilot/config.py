@@ -21,6 +21,7 @@ from lanepilot import deploy
 from lanepilot.bus.session import TOPOLOGIES, BusConfig
 from lanepilot.stages.hough.params import METHODS, HoughParams
 from lanepilot.stages.preprocess.params import PreprocessParams
+from lanepilot.stages.serial.params import PidParams
 from lanepilot.stages.serial.protocol import PROTOCOLS
 from lanepilot.stages.tracking.params import SMOOTHINGS, TrackingParams
 
@@ -83,6 +84,7 @@ class AppConfig:
     serial: SerialConfig = field(default_factory=SerialConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    pid: PidParams = field(default_factory=PidParams)
 
 
 SECTIONS: dict[str, type] = {
@@ -93,6 +95,7 @@ SECTIONS: dict[str, type] = {
     "serial": SerialConfig,
     "bus": BusConfig,
     "launcher": LauncherConfig,
+    "pid": PidParams,
 }
 TOP_LEVEL = ("vehicle", "preset", "camera")
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {

@@ -43,6 +43,7 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
     source, rate = open_configured(config.capture)
     preprocess, hough, tracking = PreprocessStep(config), HoughStep(config), TrackingStep(config)
     serial = SerialStage(config.serial, STEERING.stale_timeout_s)
+    serial.configure(config.pid, None)
     trace_file = trace.open("w") if trace else None
     latencies: list[float] = []
     frames = 0

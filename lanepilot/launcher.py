@@ -59,9 +59,11 @@ class LaunchError(RuntimeError):
 
 class Launcher:
     def __init__(self, config: AppConfig, board: str = "single", trace: Path | None = None,
-                 status: bool = True) -> None:
+                 status: bool = True, companions: frozenset[str] = frozenset()) -> None:
         self.board = board
         self.trace = trace
+        # Liveliness names of companions (a recorder) that must be up before the source starts.
+        self.companions = companions
         self.status = status
         self.dir = run_dir(config.vehicle)
         self.vport: VirtualSerialPort | None = None
@@ -122,7 +124,7 @@ class Launcher:
         for group in (consumers, sources):
             for managed in group:
                 self._spawn(managed)
-            names = {m.spec.name for m in group}
+            names = {m.spec.name for m in group} | (set(self.companions) if group is consumers else set())
             deadline = time.monotonic() + self.config.launcher.start_timeout_s
             while time.monotonic() < deadline and not self.stop_flag.is_set():
                 missing = monitor.wait_alive(names, 0.1)

@@ -21,3 +21,8 @@ def lane_data() -> Path:
     if not path.is_dir():
         pytest.skip(f"lane data not found at {path} (set LANEPILOT_DATA)")
     return path
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--update-refs", action="store_true", default=False,
+                     help="rewrite the replay reference recordings (tests/tools/refs) from fresh runs")

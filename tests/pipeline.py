@@ -124,9 +124,15 @@ class Run:
         return self.proc.wait(timeout)
 
     def stop(self, sig: int = signal.SIGTERM, timeout: float = 20) -> int:
+        """Signal the launcher and wait; a launcher that does not stop in time is killed, and that fails."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
-        return self.wait(timeout)
+        try:
+            return self.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(10)
+            raise AssertionError(f"lanepilot did not stop within {timeout} s of {signal.Signals(sig).name}") from None
 
     def stderr(self) -> str:
         if not self._stderr.closed:

@@ -86,16 +86,16 @@
 #define LP_WATCHDOG_MS 500UL /* > the Pi's 100 ms keepalive; motors stop after this much silence */
 #endif
 
-/* ---- PID: PROVISIONAL gains, not tuned on a car. The simulator issue tunes them. ------------------ */
+/* ---- PID: gains tuned in the closed-loop simulator (sim/README.md, "Gains"), not yet on a car. ------- */
 /* Units: output in PWM counts per unit of error (error = 50 - v, v in 1..99); Ki per second; Kd in s. */
 #ifndef LP_PID_KP
-#define LP_PID_KP 2.0f
+#define LP_PID_KP 0.4f
 #endif
 #ifndef LP_PID_KI
-#define LP_PID_KI 0.5f
+#define LP_PID_KI 0.0f
 #endif
 #ifndef LP_PID_KD
-#define LP_PID_KD 0.05f
+#define LP_PID_KD 0.0f
 #endif
 #ifndef LP_PID_SAMPLE_MS
 #define LP_PID_SAMPLE_MS 20U

@@ -39,7 +39,7 @@ CAMERA_READ_ATTEMPTS = 3
 
 SPEC_HELP = (
     "expected synthetic[:SEED], picamera, camera:N, a video file (or comma-separated parts), "
-    "an image folder or a glob"
+    "an image folder or a glob, or memory[:SPEC] (preloaded)"
 )
 
 
@@ -362,12 +362,18 @@ def open_source(
     `loop` restarts files, folders and globs at their end. `seed` picks the synthetic road (a
     `synthetic:SEED` spec overrides it). `fps` overrides the declared rate of synthetic roads, folders and
     videos and is requested from cameras. `size` is the native size asked of cameras and the synthetic
-    road (640x480 by default); files keep their own.
+    road (640x480 by default); files keep their own. `memory[:SPEC]` preloads frames of SPEC (the
+    synthetic road by default) and stores them at `size` (see `memory`).
     """
     spec = spec.strip()
     if not spec:
         raise SourceError(f"empty source: {SPEC_HELP}")
     lowered = spec.lower()
+    if lowered == "memory" or lowered.startswith("memory:"):
+        from .memory import MemorySource, inner_spec
+
+        inner = inner_spec(spec)
+        return MemorySource.preload(lambda: open_source(inner, loop=loop, seed=seed, fps=fps), size)
     if lowered == "synthetic" or lowered.startswith("synthetic:"):
         from .synthetic import SyntheticRoad
 

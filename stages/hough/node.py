@@ -6,13 +6,16 @@ from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import EDGES, LANES
 from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StopFlag
+from lanepilot.paramserver import serve_params
 from lanepilot.stage_runner import run_stage
 from lanepilot.stages.hough.step import HoughStep
 from lanepilot.transform import run_transform
 
 
 def hough_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
-    run_transform(node, stop, EDGES, LANES, HoughStep(config))
+    step = HoughStep(config)
+    serve_params(node, config, step.retune)
+    run_transform(node, stop, EDGES, LANES, step)
 
 
 def main(argv: list[str] | None = None) -> int:

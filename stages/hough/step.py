@@ -7,11 +7,18 @@ import numpy as np
 from lanepilot.bus.messages import Edges, Lanes
 from lanepilot.config import AppConfig
 from lanepilot.stages.hough.core import detect_lanes
+from lanepilot.stages.hough.params import HoughParams
+from lanepilot.stages.threads import limit_opencv_threads
 
 
 class HoughStep:
     def __init__(self, config: AppConfig) -> None:
+        limit_opencv_threads()
         self.params = config.hough
+
+    def retune(self, params: HoughParams) -> None:
+        """Live parameters (``lanepilot param set``): the next edge map uses them."""
+        self.params = params
 
     def __call__(self, edges: Edges) -> Lanes:
         found = detect_lanes(edges.image(), self.params)

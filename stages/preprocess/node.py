@@ -6,13 +6,16 @@ from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import EDGES, FRAMES
 from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StopFlag
+from lanepilot.paramserver import serve_params
 from lanepilot.stage_runner import run_stage
 from lanepilot.stages.preprocess.step import PreprocessStep
 from lanepilot.transform import run_transform
 
 
 def preprocess_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
-    run_transform(node, stop, FRAMES, EDGES, PreprocessStep(config))
+    step = PreprocessStep(config)
+    serve_params(node, config, step.retune)
+    run_transform(node, stop, FRAMES, EDGES, step)
 
 
 def main(argv: list[str] | None = None) -> int:

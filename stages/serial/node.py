@@ -13,6 +13,7 @@ from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import CONTROL, DECISIONS, STEERING, TELEMETRY
 from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StopFlag
+from lanepilot.paramserver import ParamServer
 from lanepilot.stage_runner import run_stage
 from lanepilot.stages.serial.stage import SerialStage
 
@@ -27,6 +28,9 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     steering = node.subscribe(STEERING, depth=8)
     control = node.subscribe(CONTROL, depth=8)
     decisions = node.publisher(DECISIONS)
+    stage.configure(config.pid, None)
+    params = ParamServer(node, config, lambda old, new: stage.configure(new, old), deferred=True,
+                         refuse=stage.refuse_pid)
     node.ready(stage.stats)
     log.info("serial stage up: %s protocol on %s, %s", config.serial.protocol, config.serial.port,
              "armed" if stage.core.armed else "DISARMED (lanepilot arm to drive)")
@@ -36,6 +40,7 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
                 msg: Control = order[0]
                 stage.control(CONTROL_COMMANDS[msg.command], msg.origin.decode(errors="replace"))
             item = steering.take(timeout=min(stage.wait_s(), MAX_WAIT_S))
+            params.apply_pending()
             stage.poll()
             if item is None:
                 stage.tick()

@@ -36,6 +36,11 @@ class PortLink:
         self._rx = bytearray()
 
     @property
+    def next_attempt_s(self) -> float:
+        """Monotonic time of the next reopen attempt (backoff)."""
+        return self._next_try
+
+    @property
     def is_open(self) -> bool:
         return self.port is not None
 

@@ -15,6 +15,7 @@ from lanepilot.bus.messages import DECISION_REASONS, SerialDecision, Steering, T
 from lanepilot.config import SerialConfig
 from lanepilot.lifecycle import StartupError
 from lanepilot.stages.serial.core import Decision, SerialCore
+from lanepilot.stages.serial.params import PidParams
 from lanepilot.stages.serial.port import PortLink
 from lanepilot.stages.serial.protocol import STOP_VALUE, Encoder
 from lanepilot.stages.serial.telemetry import parse_stat
@@ -22,6 +23,7 @@ from lanepilot.stages.serial.telemetry import parse_stat
 log = logging.getLogger("serial")
 
 STOP_REPEATS = 3
+MIN_WAIT_S = 0.001
 PORT_DOWN = DECISION_REASONS.index("port_down")
 
 
@@ -42,6 +44,8 @@ class SerialStage:
                                armed=cfg.armed)
         self.counters: Counter[str] = Counter()
         self._on_telemetry = on_telemetry
+        self.pid = PidParams()
+        self._pid_opens = self.link.opens
 
     def stats(self) -> dict[str, object]:
         return {"armed": self.core.armed, "estopped": self.core.estopped, "port_open": self.link.is_open,
@@ -62,11 +66,44 @@ class SerialStage:
         return False
 
     def poll(self) -> None:
-        """Read what the firmware said; relay its telemetry."""
+        """Read what the firmware said; relay its telemetry. A reopened port means a reset Uno (DTR),
+        which has lost run-time settings, so they are sent again."""
+        if self.link.is_open and self.link.opens != self._pid_opens:
+            self._pid_opens = self.link.opens
+            self.configure(self.pid, None)
         for line in self.link.poll_lines():
             stat = parse_stat(line, time.monotonic_ns())
             if stat is not None and self._on_telemetry is not None:
                 self._on_telemetry(stat)
+            elif line.startswith((b"LP CFG", b"LP ERR")):
+                log.info("firmware: %s", line.decode(errors="replace").strip())
+
+    def refuse_pid(self, pid: PidParams) -> str | None:
+        """Why PID values cannot reach the firmware, if they cannot."""
+        if pid.frames() and self.encoder.protocol != "framed":
+            return "the paper protocol has no config frames (run with --protocol framed)"
+        return None
+
+    def configure(self, pid: PidParams, previous: PidParams | None) -> int:
+        """Send the set PID values (those changed since ``previous``) as framed config frames."""
+        self.pid = pid
+        if self.refuse_pid(pid):
+            log.warning("pid values not sent: %s", self.refuse_pid(pid))
+            return 0
+        before = dict(previous.frames()) if previous is not None else {}
+        sent = 0
+        for letter, value in pid.frames():
+            if before.get(letter) == value:
+                continue
+            try:
+                frame = self.encoder.encode_config(letter, value)
+            except ValueError as error:
+                log.warning("pid %s=%s not sent: %s", letter, value, error)
+                continue
+            if self.link.write(frame):
+                sent += 1
+                self.counters["config_sent"] += 1
+        return sent
 
     def tick(self) -> None:
         """Between messages: keepalive, stale stop, reconnecting a lost port."""
@@ -75,9 +112,15 @@ class SerialStage:
             self.link.try_open(time.monotonic())
 
     def wait_s(self) -> float:
-        """How long the caller may wait for steering before the next tick is due."""
+        """How long the caller may wait for steering before the next tick is due.
+
+        While the port is down nothing can be written, so a due keepalive must not make the loop spin:
+        the next useful moment is the next reopen attempt.
+        """
+        if not self.link.is_open:
+            return max(MIN_WAIT_S, self.link.next_attempt_s - time.monotonic())
         now = time.monotonic_ns()
-        return max(0.0, (self.core.next_deadline_ns(now) - now) / 1e9)
+        return max(MIN_WAIT_S, (self.core.next_deadline_ns(now) - now) / 1e9)
 
     def on_steering(self, msg: Steering) -> SerialDecision:
         decision = self.core.on_steering(msg.position, msg.stop, msg.width, time.monotonic_ns())

@@ -6,6 +6,7 @@ from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import LANES, STEERING
 from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StopFlag
+from lanepilot.paramserver import serve_params
 from lanepilot.stage_runner import run_stage
 from lanepilot.stages.tracking.step import TrackingStep
 from lanepilot.transform import run_transform
@@ -13,6 +14,7 @@ from lanepilot.transform import run_transform
 
 def tracking_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     step = TrackingStep(config)
+    serve_params(node, config, step.retune)
     run_transform(node, stop, LANES, STEERING, step, lambda: {"stops": step.stops})
 
 

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 from lanepilot.bus.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
 from lanepilot.config import AppConfig
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.tracking.core import LaneTracker
+from lanepilot.stages.tracking.params import TrackingParams
 
 
 def _line(slope: float | None, intercept: float | None) -> Line | None:
@@ -16,6 +19,10 @@ def _status(name: str) -> int:
     return SIDE_STATUSES.index(name) if name in SIDE_STATUSES else 0
 
 
+LIVE_TRACKING_KEYS = frozenset({"smoothing", "stop_after_frames", "resume_after_frames", "lane_width_alpha"})
+"""Read by the tracker on every update, so they change without a restart."""
+
+
 class TrackingStep:
     """Holds the tracker; a new one starts whenever the frame geometry changes."""
 
@@ -24,6 +31,17 @@ class TrackingStep:
         self.stops = 0
         self._tracker: LaneTracker | None = None
         self._geometry: tuple[int, int, int] | None = None
+
+    def retune(self, params: TrackingParams) -> None:
+        """Live parameters (``lanepilot param set``). Smoothing and the stop/resume counts apply to the
+        running tracker; anything its filters were built from (noises, windows) restarts it, and the
+        car then holds still until both lanes are seen again (``resume_after_frames``)."""
+        changed = {f.name for f in fields(params) if getattr(params, f.name) != getattr(self.params, f.name)}
+        if self._tracker is not None and changed <= LIVE_TRACKING_KEYS:
+            self._tracker.params = params
+        else:
+            self._tracker = None
+        self.params = params
 
     def __call__(self, lanes: Lanes) -> Steering:
         geometry = (lanes.width, lanes.height, lanes.roi_top)

@@ -1,0 +1,116 @@
+"""The suite's tables, as Markdown (readable in a terminal, pasteable into the README)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from lanepilot.perf.compare import Runs, startup
+from lanepilot.perf.configs import MAX, PACED_30, PACED_90
+from lanepilot.perf.metrics import RunMetrics
+from lanepilot.perf.suite import SuiteResult
+from lanepilot.perf.verdicts import BaselineVerdict, TargetVerdict
+
+Cell = Callable[[Runs, dict[str, Any], dict[str, Any]], str]
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return lines
+
+
+def _lat(m: RunMetrics | None) -> str:
+    return "-" if m is None else f"{m.latency.p50_ms:.2f} / {m.latency.p99_ms:.2f} / {m.latency.max_ms:.1f}"
+
+
+def _num(value: float | None, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+ROWS: list[tuple[str, Cell]] = [
+    ("throughput, unpaced (frames/s)", lambda r, d, s: _num(r[MAX].fps_out if MAX in r else None, ".0f")),
+    ("  x in-process", lambda r, d, s: _num(d.get("throughput_ratio"), ".2f")),
+    ("latency 30 fps p50 / p99 / max (ms)", lambda r, d, s: _lat(r.get(PACED_30))),
+    ("latency 90 fps p50 / p99 / max (ms)", lambda r, d, s: _lat(r.get(PACED_90))),
+    ("  p50 excess per hop, 30 fps (ms)", lambda r, d, s: _num(d.get("latency_p50_excess_ms_per_hop"), ".2f")),
+    ("CPU per frame, 30 fps (ms)", lambda r, d, s: _num(r[PACED_30].cpu_ms_per_frame if PACED_30 in r else None,
+                                                        ".2f")),
+    ("  x in-process", lambda r, d, s: _num(d.get("cpu_ratio"), ".2f")),
+    ("PSS total (MB)", lambda r, d, s: _num(r[PACED_30].pss_total_mb if PACED_30 in r else None, ".0f")),
+    ("RSS total (MB)", lambda r, d, s: _num(r[PACED_30].rss_total_mb if PACED_30 in r else None, ".0f")),
+    ("first command (s)", lambda r, d, s: _num(s.get("first_command_s"), ".2f")),
+    ("all stages live (s)", lambda r, d, s: _num(s.get("live_s"), ".2f")),
+    ("drops 30 fps / 90 fps", lambda r, d, s: "-" if PACED_30 not in r or PACED_90 not in r
+     else f"{r[PACED_30].drops} / {r[PACED_90].drops} of {r[PACED_90].frames_in}"),
+]
+
+
+def summary_table(result: SuiteResult, pinning: str) -> list[str]:
+    by_config = result.runs.get(pinning, {})
+    names = [n for n, runs in by_config.items() if runs]
+    derived = result.derived.get(pinning, {})
+    rows = []
+    for label, cell in ROWS:
+        rows.append([label] + [cell(by_config[n], derived.get(n, {}), startup(by_config[n])) for n in names])
+    return _table([f"taskset -c {pinning}", *names], rows)
+
+
+def hop_table(result: SuiteResult, pinning: str) -> list[str]:
+    """Per-hop bus latency (ms, 30 fps) and bytes per message, per multi-process configuration."""
+    derived = result.derived.get(pinning, {})
+    by_config = result.runs.get(pinning, {})
+    names = list(derived)
+    if not names:
+        return []
+    hops = list(next(iter(derived.values()))["hop_bus_ms_30fps"])
+    rows = [[f"hop {hop} (ms, 30 / 90 fps)"] + [
+        f"{derived[n]['hop_bus_ms_30fps'].get(hop, float('nan')):.2f} / "
+        f"{derived[n]['hop_bus_ms_90fps'].get(hop, float('nan')):.2f}" for n in names] for hop in hops]
+    topics = sorted({t for n in names for t in by_config[n][PACED_30].bytes_per_msg})
+    rows += [[f"{topic} (bytes/frame)"] + [str(by_config[n][PACED_30].bytes_per_msg.get(topic, "-")) for n in names]
+             for topic in topics]
+    return _table([f"bus, taskset -c {pinning}", *names], rows)
+
+
+def process_table(result: SuiteResult, pinning: str) -> list[str]:
+    """CPU per frame and PSS / RSS of every process, 30 fps."""
+    by_config = result.runs.get(pinning, {})
+    rows = []
+    for name, runs in by_config.items():
+        m = runs.get(PACED_30)
+        if m is None:
+            continue
+        for process in sorted(set(m.pss_mb) | set(m.cpu_ms_per_frame_by_process)):
+            cpu = m.cpu_ms_per_frame_by_process.get(process)
+            rows.append([name, process, _num(cpu, ".3f"), _num(m.pss_mb.get(process), ".1f"),
+                         _num(m.rss_mb.get(process), ".1f")])
+    return _table([f"taskset -c {pinning}", "process", "CPU ms/frame", "PSS MB", "RSS MB"], rows)
+
+
+def floor_lines(result: SuiteResult, pinning: str) -> list[str]:
+    """The bare-Zenoh floor, and what five messages a frame at that cost come to."""
+    floors = result.floor.get(pinning, [])
+    if not floors:
+        return []
+    rows = [[f"{f.size_bytes} B", f"{f.publish_us:.0f}", f"{f.receive_us:.0f}", f"{f.latency_p50_ms:.2f}"]
+            for f in floors]
+    small, large = min(floors, key=lambda f: f.size_bytes), max(floors, key=lambda f: f.size_bytes)
+    per_frame = (3 * (small.publish_us + small.receive_us) + 2 * (large.publish_us + large.receive_us)) / 1e3
+    return [*_table([f"bare Zenoh at 30 Hz, taskset -c {pinning}", "publish CPU us/msg", "receive CPU us/msg",
+                     "one way p50 ms"], rows),
+            f"five messages a frame (3 small, 2 of 77 KB) at this floor: {per_frame:.2f} ms of CPU per frame"]
+
+
+def target_table(verdicts: list[TargetVerdict]) -> list[str]:
+    rows = [[v.configuration, v.metric, f"{v.value:.3g}", v.bound, "pass" if v.passed else "FAIL", v.why]
+            for v in verdicts]
+    return _table(["configuration", "target", "value", "bound", "", "why"], rows)
+
+
+def baseline_table(verdicts: list[BaselineVerdict]) -> list[str]:
+    rows = [[v.configuration, v.pinning, v.metric, f"{v.value:.3g}", f"{v.baseline:.3g}", f"{v.tolerance:.3g}",
+             "REGRESSED" if v.regressed else "ok"] for v in verdicts if v.regressed]
+    if not rows:
+        return []
+    return _table(["configuration", "taskset -c", "metric", "now", "baseline", "tolerance", ""], rows)

@@ -1,0 +1,155 @@
+"""The camera image: the floor texture warped by the camera's floor homography, then the camera's flaws.
+
+One ``cv2.warpPerspective`` from a crop of the floor texture draws the floor up to ``FAR_M`` ahead;
+above that line a backdrop (the room's wall) is drawn. Then, in image space: auto-exposure gain,
+vignetting, the glare of ceiling lights mirrored in the floor, optical blur and motion blur (bumps),
+and sensor noise. About 3 ms a frame at 640x480 on one core.
+
+Pure: a pose, a mount and a frame index in, a BGR image out. Noise is a window into precomputed
+noise fields chosen by the frame index and seed, so a frame renders the same every time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .camera import Intrinsics, Mount, Pose, View
+from .texture import FloorTexture
+
+FAR_M = 4.0
+"""How far ahead the floor is drawn; the ROI's top row looks about 1 m ahead."""
+NOISE_PAD = 64
+
+
+@dataclass(frozen=True)
+class CameraLook:
+    """The camera's flaws. Defaults: a little blur, mild vignetting, sensor noise of about 3 grey levels."""
+
+    noise_sigma: float = 3.0
+    blur_sigma_px: float = 0.9
+    vignette: float = 0.22
+    exposure_time_s: float = 1.0 / 60.0
+    wall_brightness: float = 70.0
+
+
+@dataclass(frozen=True)
+class GlareSpot:
+    """A ceiling light (world x, y, height) and how its reflection in the floor looks."""
+
+    x: float
+    y: float
+    height_m: float
+    strength: float
+    radius_px: float
+
+
+class Renderer:
+    """Renders camera frames of one floor texture; keeps its precomputed fields between frames."""
+
+    def __init__(self, texture: FloorTexture, intrinsics: Intrinsics, look: CameraLook, seed: int = 0) -> None:
+        self.texture = texture
+        self.k = intrinsics
+        self.look = look
+        self.seed = seed
+        w, h = intrinsics.width, intrinsics.height
+        rng = np.random.default_rng(seed + 7919)
+        rows = np.arange(h, dtype=np.float32)[:, None]
+        self._wall = np.clip(look.wall_brightness + 25.0 * rows / h
+                             + 6.0 * cv2.resize(rng.normal(0, 1, (1, 16)).astype(np.float32), (w, h)), 0, 255
+                             ).astype(np.uint8)
+        yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+        r2 = ((xx - intrinsics.cx) ** 2 + (yy - intrinsics.cy) ** 2) / (intrinsics.cx ** 2 + intrinsics.cy ** 2)
+        self._vignette = np.clip(255.0 * (1.0 - look.vignette * r2), 0, 255).astype(np.uint8)
+        if look.noise_sigma > 0:
+            noise = rng.normal(0.0, look.noise_sigma, (h + NOISE_PAD, w + NOISE_PAD)).astype(np.float32)
+            self._noise_pos = np.clip(noise, 0, 255).astype(np.uint8)
+            self._noise_neg = np.clip(-noise, 0, 255).astype(np.uint8)
+        self._mask = np.zeros((h, w), dtype=np.uint8)
+        size = 129
+        g = cv2.getGaussianKernel(size, size / 6.0)
+        blob = g @ g.T
+        self._blob = (blob / blob.max()).astype(np.float32)
+
+    def floor_region(self, view: View) -> tuple[float, float, float, float]:
+        """A world rectangle holding all the floor the camera sees up to FAR_M."""
+        c = view.centre[:2]
+        fwd = view.rotation[2, :2] / np.linalg.norm(view.rotation[2, :2])
+        side = np.array([-fwd[1], fwd[0]])
+        half = 0.6 * FAR_M + 0.3
+        pts = np.array([c - 0.3 * fwd - 0.4 * side, c - 0.3 * fwd + 0.4 * side,
+                        c + FAR_M * fwd - half * side, c + FAR_M * fwd + half * side])
+        return float(pts[:, 0].min()), float(pts[:, 1].min()), float(pts[:, 0].max()), float(pts[:, 1].max())
+
+    def floor(self, view: View) -> np.ndarray:
+        """The floor and backdrop as the lens sees them, before the camera's own flaws (grey, uint8)."""
+        crop, to_world = self.texture.region(*self.floor_region(view))
+        m = view.floor_homography() @ to_world
+        w, h = self.k.width, self.k.height
+        image = cv2.warpPerspective(crop, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        a, b = view.floor_line_at_distance(FAR_M)
+        uv, depth = view.project_floor(np.array([a, b]))
+        if np.all(depth > 0):
+            (xa, ya), (xb, yb) = uv
+            slope = (yb - ya) / (xb - xa) if xb != xa else 0.0
+            left_y = ya + slope * (0 - xa)
+            right_y = ya + slope * (w - 1 - xa)
+            poly = np.array([[0, -1], [w, -1], [w, right_y], [0, left_y]], dtype=np.float64)
+            self._mask[:] = 0
+            cv2.fillPoly(self._mask, [np.round(poly * 16).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=4)
+            cv2.copyTo(self._wall, self._mask, image)
+        else:
+            image[:] = self._wall
+        return image
+
+    def render(self, pose: Pose, mount: Mount, index: int, *, exposure: float = 1.0, motion_blur_px: float = 0.0,
+               glare: tuple[GlareSpot, ...] = ()) -> np.ndarray:
+        """Frame ``index`` from ``pose`` with the camera on ``mount``: a BGR uint8 image."""
+        view = View.of(pose, mount, self.k)
+        image = self.floor(view)
+        if exposure != 1.0:
+            image = cv2.convertScaleAbs(image, alpha=exposure)
+        cv2.multiply(image, self._vignette, dst=image, scale=1.0 / 255.0)
+        for spot in glare:
+            self._add_glare(image, view, spot)
+        if self.look.blur_sigma_px > 0:
+            image = cv2.GaussianBlur(image, (0, 0), self.look.blur_sigma_px)
+        n = int(round(motion_blur_px))
+        if n >= 2:
+            image = cv2.blur(image, (1, n))
+        if self.look.noise_sigma > 0:
+            h, w = image.shape
+            mix = (index * 2654435761 + self.seed * 40503) & 0xFFFFFFFF
+            dy, dx = mix % NOISE_PAD, (mix >> 8) % NOISE_PAD
+            ey, ex = (mix >> 16) % NOISE_PAD, (mix >> 24) % NOISE_PAD
+            cv2.add(image, self._noise_pos[dy:dy + h, dx:dx + w], dst=image)
+            cv2.subtract(image, self._noise_neg[ey:ey + h, ex:ex + w], dst=image)
+        return cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+
+    def _add_glare(self, image: np.ndarray, view: View, spot: GlareSpot) -> None:
+        """The light's mirror image below the floor, seen through the floor: a soft saturating blob."""
+        uv, depth = view.project(np.array([[spot.x, spot.y, -spot.height_m]]))
+        if depth[0] <= 0.1:
+            return
+        u, v = uv[0]
+        r = spot.radius_px
+        h, w = image.shape
+        if not (-r < u < w + r and -r < v < h + r):
+            return
+        size = max(3, int(2 * r) | 1)
+        blob = cv2.resize(self._blob, (size, size), interpolation=cv2.INTER_LINEAR) * spot.strength
+        x0, y0 = int(round(u)) - size // 2, int(round(v)) - size // 2
+        xa, ya, xb, yb = max(0, x0), max(0, y0), min(w, x0 + size), min(h, y0 + size)
+        if xa >= xb or ya >= yb:
+            return
+        patch = blob[ya - y0:yb - y0, xa - x0:xb - x0]
+        region = image[ya:yb, xa:xb]
+        np.copyto(region, np.clip(region.astype(np.float32) + patch, 0, 255).astype(np.uint8))
+
+
+def motion_blur_px(pitch_rate_dps: float, intrinsics: Intrinsics, exposure_time_s: float) -> float:
+    """Vertical smear of a pitch rate (degrees/s) during one exposure, in pixels."""
+    return abs(math.radians(pitch_rate_dps)) * intrinsics.f * exposure_time_s

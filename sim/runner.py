@@ -1,0 +1,116 @@
+"""One simulator run: the real pipeline started by the launcher, the world in a thread beside it.
+
+The launcher starts the hub and the five stages as fresh processes (never forks of this one, which
+holds Zenoh sessions), with the capture stage's ``sim`` source and the serial stage on the world's
+pty, and supervises them from the main thread (it owns the signals). The world's loop (``loop.py``)
+runs in a second thread and sets the launcher's stop flag when the run is over; Ctrl-C sets the same
+flag and ends both. Then the outputs are written (``report.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import socket
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lanepilot.config import AppConfig
+from lanepilot.launcher import Launcher, run_dir
+from lanepilot.stages.preprocess.core import roi_top_row
+
+from .firmware import Firmware, host_library
+from .loop import Outcome, SimShell
+from .options import LOCKSTEP_KEEPALIVE_MS, SimOptions
+from .pty import WorldPty
+from .report import write_outputs
+from .simbus import SimBus
+from .track import Track
+from .video import VideoWriter
+from .world import World
+
+log = logging.getLogger("sim")
+
+
+@dataclass
+class RunResult:
+    track: Track
+    options: SimOptions
+    outcome: Outcome
+    summary: dict[str, Any]
+    out_dir: Path | None
+    launcher_exit: int
+
+
+def free_endpoint() -> str:
+    """A loopback endpoint nobody listens on, so runs (and tests) never share a router."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def with_laps(track: Track, laps: int | None) -> Track:
+    if laps is None or not track.closed:
+        return track
+    return dataclasses.replace(track, laps=laps)
+
+
+def pipeline_config(base: AppConfig, options: SimOptions, port: Path, router: str | None) -> AppConfig:
+    """The pipeline's config for a run: capture from the simulator, serial on the world's pty, armed."""
+    serial = dataclasses.replace(
+        base.serial, port=str(port), armed=True, ready_timeout_s=0.0,
+        keepalive_ms=LOCKSTEP_KEEPALIVE_MS if options.clock == "lockstep" else base.serial.keepalive_ms)
+    capture = dataclasses.replace(base.capture, source="sim", fps=options.fps, max_frames=0)
+    bus = dataclasses.replace(base.bus, router_endpoint=router or free_endpoint())
+    return dataclasses.replace(base, capture=capture, serial=serial, bus=bus)
+
+
+def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path | None, *,
+              router: str | None = None) -> RunResult:
+    """Drive ``track`` once with the whole pipeline; writes the outputs to ``out_dir`` (if given)."""
+    track = with_laps(track, options.laps)
+    lib = host_library()
+    link = run_dir(base.vehicle) / f"sim-uart-{os.getpid()}"
+    config = pipeline_config(base, options, link, router)
+    firmware = Firmware(lib, config.serial.protocol, options.pid)
+    world = World(track, dataclasses.replace(options.world, roi_top=_roi_top(config)), firmware)
+    pty = WorldPty(link)
+    video = None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        if options.video:
+            video = VideoWriter(out_dir / "video.mp4", options.fps, world)
+    launcher = Launcher(config, status=False)
+
+    def serial_pid() -> int | None:
+        for managed in launcher.stages:
+            if managed.spec.name == "serial" and managed.proc is not None and managed.proc.poll() is None:
+                return managed.proc.pid
+        return None
+
+    shell = SimShell(world, pty, lambda: SimBus(config), options, protocol=config.serial.protocol,
+                     car_keepalive_ms=base.serial.keepalive_ms, serial_pid=serial_pid,
+                     stop=launcher.stop_flag.event, sink=video.add if video is not None else None, label=track.name)
+    thread = threading.Thread(target=shell.run, name="sim-world", daemon=True)
+    thread.start()
+    try:
+        code = launcher.run()
+    finally:
+        launcher.stop_flag.set()
+        thread.join()
+        pty.close()
+        if video is not None:
+            video.close()
+    if code and shell.outcome.end in ("running", "interrupted", "pipeline did not come up"):
+        shell.outcome.end = f"pipeline failed (launcher exit {code})"
+    counters = firmware.counters()
+    firmware.close()
+    summary = write_outputs(out_dir, track, options, config, shell.outcome, world, counters)
+    return RunResult(track, options, shell.outcome, summary, out_dir, code)
+
+
+def _roi_top(config: AppConfig) -> int:
+    return roi_top_row(config.capture.height, config.preprocess)

@@ -1,0 +1,245 @@
+"""The simulated world: track, floor, camera, car and firmware on one simulated clock.
+
+Pure core, no bus: the shell (``loop.py``) asks for a frame (``render``), hands over the bytes the
+serial stage wrote (``firmware.schedule``) and moves the clock (``advance_to``). Time is integer
+milliseconds; every millisecond the firmware ticks and the car moves; every 10 ms the car is located
+on the track (progress, offset, lane departures, bumps, auto exposure).
+
+A lane departure is a wheel crossing a lane line: the outer edge of a wheel's contact patch beyond
+the middle of the tape. With the 30 cm wheel track and 2.5 cm wheels that is a car centre 11.25 cm
+off the lane centre on a straight.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Intrinsics, Mount, Pose, View
+from .firmware import Firmware
+from .render import CameraLook, GlareSpot, Renderer, motion_blur_px
+from .texture import FloorTexture
+from .track import Bump, Centreline, Exposure, Glare, Track
+from .vehicle import Vehicle, VehicleParams
+
+PROGRESS_EVERY_MS = 10
+JOLT_HZ = 6.0
+JOLT_DECAY_S = 0.15
+AE_TIME_S = 0.5
+OFF_TRACK_M = 0.5
+"""Beyond the tape by this much the car has left the track: the run ends."""
+WORKING_SIZE = (320, 240)
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    mount: Mount = field(default_factory=Mount)
+    look: CameraLook = field(default_factory=CameraLook)
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    seed: int = 0
+    roi_top: int = 120
+    """Row (at the working size) where the pipeline measures the position: the truth is given there."""
+
+
+@dataclass
+class Progress:
+    """How the run is going, updated every 10 ms of simulated time."""
+
+    s_lap: float = 0.0
+    s_total: float = 0.0
+    lateral: float = 0.0
+    heading_error: float = 0.0
+    index: int = 0
+    wheel_excess: float = -1.0
+    """How far the worse wheel's outer edge is past the middle of the tape (m); > 0 is a departure."""
+    departed: bool = False
+    departures: int = 0
+    max_abs_lateral: float = 0.0
+    abs_lateral_time: float = 0.0
+    driven_time: float = 0.0
+    off_track: bool = False
+
+
+@dataclass
+class Jolt:
+    t0_ms: int
+    bump: Bump
+
+
+class World:
+    """``firmware`` may be None for geometry only (rendering and truth at placed poses, no clock)."""
+
+    def __init__(self, track: Track, params: WorldParams, firmware: Firmware | None) -> None:
+        self.track = track
+        self.params = params
+        self.firmware = firmware
+        self.line = Centreline(track)
+        self.texture = FloorTexture(track, self.line)
+        self.camera = Intrinsics.pi_camera_v1()
+        self.working = Intrinsics.pi_camera_v1(*WORKING_SIZE)
+        self.renderer = Renderer(self.texture, self.camera, params.look, params.seed)
+        psi = math.radians(track.start_heading_deg)
+        self.vehicle = Vehicle(params.vehicle, track.start_x, track.start_y, psi, params.seed)
+        self.t_ms = 0
+        self.progress = Progress()
+        loc = self.line.locate(track.start_x, track.start_y)
+        self.progress.index = loc.index
+        self._prev_s = loc.s
+        self._bumps = [h for h in track.hazards if isinstance(h, Bump)]
+        self._exposures = [h for h in track.hazards if isinstance(h, Exposure)]
+        self.jolts: list[Jolt] = []
+        self.scene_gain = 1.0
+        self.ae_gain = 1.0
+        self.glare = tuple(self._glare_spot(h) for h in track.hazards if isinstance(h, Glare))
+        p = params.vehicle
+        self.departure_limit = track.line_offset_m - 0.5 * p.track_width_m - 0.5 * p.wheel_width_m
+
+    def place(self, x: float, y: float, psi: float) -> None:
+        """Put the car at a pose (tests, start-up): relocates it on the track, clears its speed."""
+        st = self.vehicle.state
+        st.x, st.y, st.psi, st.v_left, st.v_right = x, y, psi, 0.0, 0.0
+        loc = self.line.locate(x, y)
+        self.progress.index = loc.index
+        self._prev_s = loc.s
+        self._update_progress(0.0)
+
+    # ---- clock --------------------------------------------------------------------------------------
+
+    def advance_to(self, t_ms: int) -> None:
+        """Run the firmware and the car up to ``t_ms`` in 1 ms steps."""
+        if self.firmware is None:
+            raise RuntimeError("this world has no firmware: it can only render placed poses")
+        while self.t_ms < t_ms:
+            self.t_ms += 1
+            self.firmware.step(self.t_ms)
+            left, right, enabled = self.firmware.motors
+            self.vehicle.step(0.001, left, right, enabled)
+            if self.t_ms % PROGRESS_EVERY_MS == 0:
+                self._update_progress(PROGRESS_EVERY_MS / 1000.0)
+
+    # ---- progress -------------------------------------------------------------------------------------
+
+    def _update_progress(self, dt: float) -> None:
+        st = self.vehicle.state
+        pr = self.progress
+        loc = self.line.locate(st.x, st.y, pr.index)
+        lap = self.line.lap_length
+        ds = loc.s - self._prev_s
+        if self.line.closed:
+            ds = (ds + 0.5 * lap) % lap - 0.5 * lap
+        self._prev_s = loc.s
+        pr.s_total += ds
+        pr.s_lap = float(self.line.wrap_s(loc.s))
+        pr.index = loc.index
+        pr.lateral = loc.lateral
+        pr.heading_error = (st.psi - loc.heading + math.pi) % (2 * math.pi) - math.pi
+        pr.max_abs_lateral = max(pr.max_abs_lateral, abs(loc.lateral))
+        if st.speed > 0.01:
+            pr.abs_lateral_time += abs(loc.lateral) * dt
+            pr.driven_time += dt
+        excess = -math.inf
+        for wx, wy in self.vehicle.wheel_points():
+            wheel = self.line.locate(wx, wy, loc.index)
+            excess = max(excess, abs(wheel.lateral) + 0.5 * self.params.vehicle.wheel_width_m
+                         - self.track.line_offset_m)
+        pr.wheel_excess = excess
+        if excess > 0 and not pr.departed:
+            pr.departures += 1
+        pr.departed = excess > 0
+        pr.off_track = abs(loc.lateral) > self.track.line_offset_m + OFF_TRACK_M
+        self._check_bumps(pr.s_lap - ds, pr.s_lap, ds)
+        self._update_exposure(dt)
+
+    def _check_bumps(self, before: float, after: float, ds: float) -> None:
+        if ds <= 0:
+            return
+        lap = self.line.lap_length
+        for bump in self._bumps:
+            at = bump.at_m
+            crossed = before < at <= after if before <= after else (at > before or at <= after)
+            if crossed and (self.line.closed or 0 <= before < lap):
+                self.jolts.append(Jolt(self.t_ms, bump))
+                if bump.yaw_kick_deg:
+                    self.vehicle.kick(math.radians(bump.yaw_kick_deg))
+        self.jolts = [j for j in self.jolts if self.t_ms - j.t0_ms < 1000 * 6 * JOLT_DECAY_S]
+
+    def _update_exposure(self, dt: float) -> None:
+        s = self.progress.s_lap
+        gain = 1.0
+        for hazard in self._exposures:
+            if hazard.start_m <= s <= hazard.end_m:
+                gain *= hazard.gain
+        self.scene_gain = gain
+        self.ae_gain += (gain - self.ae_gain) * (1.0 - math.exp(-dt / AE_TIME_S))
+
+    # ---- camera ---------------------------------------------------------------------------------------
+
+    def mount_now(self) -> tuple[Mount, float]:
+        """The camera's mount with the bumps' jolts at this instant, and its pitch rate (deg/s)."""
+        d_pitch = d_roll = d_height = rate = 0.0
+        for jolt in self.jolts:
+            t = (self.t_ms - jolt.t0_ms) / 1000.0
+            w = 2 * math.pi * JOLT_HZ
+            env = math.exp(-t / JOLT_DECAY_S)
+            wave = env * math.sin(w * t)
+            d_pitch += jolt.bump.pitch_deg * wave
+            d_roll += jolt.bump.roll_deg * wave
+            d_height += jolt.bump.height_m * wave
+            rate += jolt.bump.pitch_deg * env * (w * math.cos(w * t) - math.sin(w * t) / JOLT_DECAY_S)
+        return self.params.mount.jolted(d_pitch, d_roll, d_height), rate
+
+    def pose(self) -> Pose:
+        st = self.vehicle.state
+        return Pose(st.x, st.y, st.psi)
+
+    def render(self, index: int) -> np.ndarray:
+        """The camera frame now (640x480 BGR); ``index`` picks the sensor noise."""
+        mount, rate = self.mount_now()
+        blur = motion_blur_px(rate, self.camera, self.params.look.exposure_time_s)
+        st = self.vehicle.state
+        near = tuple(g for g in self.glare if math.hypot(g.x - st.x, g.y - st.y) < 8.0)
+        return self.renderer.render(self.pose(), mount, index, exposure=self.scene_gain / self.ae_gain,
+                                    motion_blur_px=blur, glare=near)
+
+    def _glare_spot(self, hazard: Glare) -> GlareSpot:
+        i = self.line.index_of(hazard.at_m)
+        x, y = self.line.offset_xy(hazard.offset_m, np.array([i]))[0]
+        return GlareSpot(float(x), float(y), hazard.height_m, hazard.strength, hazard.radius_px)
+
+    def lines_at_row(self, row: float, offsets: tuple[float, ...] | None = None) -> list[float | None]:
+        """Where the lane centre (and lines at ``offsets``) cross image row ``row`` at the working size.
+
+        The ground truth for the detector: the pipeline measures its position at the ROI's top row.
+        """
+        mount, _ = self.mount_now()
+        view = View.of(self.pose(), mount, self.working)
+        idx = self.line.ahead(self.progress.index, 4.0, behind_m=0.5)
+        out: list[float | None] = []
+        for lateral in offsets if offsets is not None else (0.0,):
+            uv, depth = view.project_floor(self.line.offset_xy(lateral, idx))
+            out.append(_crossing(uv, depth, row))
+        return out
+
+    def truth_center(self) -> float | None:
+        """The true lane centre at the ROI's top row, px at the working size."""
+        return self.lines_at_row(self.params.roi_top)[0]
+
+    # ---- status ----------------------------------------------------------------------------------------
+
+    @property
+    def finished(self) -> bool:
+        return self.progress.s_total >= self.track.length_m
+
+
+def _crossing(uv: np.ndarray, depth: np.ndarray, row: float) -> float | None:
+    """x where a projected polyline (ordered away from the camera) first crosses image row ``row``."""
+    v = uv[:, 1] - row
+    ok = (depth[:-1] > 0.05) & (depth[1:] > 0.05) & (v[:-1] * v[1:] <= 0) & (v[:-1] != v[1:])
+    hits = np.flatnonzero(ok)
+    if not len(hits):
+        return None
+    i = int(hits[0])
+    t = -v[i] / (v[i + 1] - v[i])
+    return float(uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0]))

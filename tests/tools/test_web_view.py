@@ -1,0 +1,180 @@
+"""The live web view in a real browser during a real run: overlay pixels, counter, slow clients, rendering gate."""
+
+from __future__ import annotations
+
+import json
+import struct
+import time
+import urllib.request
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from lanepilot.bus.messages import Lanes, Steering
+from lanepilot.config import PreprocessParams
+from lanepilot.view.overlay import RED, draw
+from tests.pipeline import Run, TestPty, free_port
+from tests.tools.browser import Browser, WebSocketClient
+
+REPO = Path(__file__).resolve().parents[2]
+SCREENSHOT = REPO / "docs" / "web-view.png"
+SCALE = 2
+
+
+def _wait(predicate, timeout: float, what: str):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _state(port: int) -> dict | None:  # type: ignore[type-arg]
+    try:
+        return json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/state", timeout=5).read())
+    except OSError:
+        return None
+
+
+def _newest(port: int) -> int:
+    """The newest frame tracking has decided on, as the view server knows it."""
+    return max(r["frame"] for r in _wait(lambda: (_state(port) or {}).get("history"), 10, "history"))
+
+
+def _red_mask(image: np.ndarray) -> np.ndarray:
+    b, g, r = (image[..., i].astype(int) for i in range(3))
+    return (r > 160) & (g < 90) & (b < 90)
+
+
+def test_overlay_draws_the_averaged_lanes_in_red_where_they_are() -> None:
+    image = np.full((240, 320, 3), 90, np.uint8)
+    lanes = Lanes(width=320, height=240, roi_top=120, left_slope=-1.0, left_intercept=250.0, right_slope=1.0,
+                  right_intercept=-70.0)
+    out = draw(image, lanes, Steering(width=320, height=240, roi_top=120, position=160.0, stop=False),
+               PreprocessParams())
+    red = _red_mask(out)
+    for y in (130, 180, 230):
+        xs = np.flatnonzero(red[y])
+        assert abs(xs[xs < 160].mean() - (250 - y)) <= 1.5 and abs(xs[xs > 160].mean() - (y + 70)) <= 1.5
+    assert tuple(out[5, 5]) == (90, 90, 90) and RED == (0, 0, 255)
+
+
+def _lane_x(line: list[float] | None, y: float) -> float | None:
+    if not line or line[0] is None:
+        return None
+    return (y - line[1]) / line[0]
+
+
+@pytest.mark.slow
+def test_web_view_in_chromium_shows_the_traced_lanes_and_a_slow_client_costs_no_frames(
+        tmp_path: Path, request: pytest.FixtureRequest) -> None:
+    """Also writes the README's screenshot, docs/web-view.png, when it is missing or with --update-refs."""
+    port = free_port()
+    pty = TestPty(tmp_path / "tty")
+    run = Run(tmp_path, "--fps", "15", "--view", "--view-port", str(port), serial=pty)
+    browser = slow = None
+    try:
+        run.wait_up()
+        _wait(lambda: _state(port), 30, "the view server")
+        assert _state(port)["clients"] == 0  # type: ignore[index]
+        browser = Browser(tmp_path / "chromium-profile", 1100, 860)
+        browser.call("Page.navigate", url=f"http://127.0.0.1:{port}/")
+        _wait(lambda: (browser.evaluate("Number(document.getElementById('count').textContent)") or 0) > 5, 30,
+              "frames on the page")
+        first = browser.evaluate("[Number(document.getElementById('count').textContent), "
+                                 "Number(document.getElementById('frame').textContent)]")
+        _wait(lambda: browser.evaluate("Number(document.getElementById('frame').textContent)") > first[1] + 5, 10,
+              "the frame counter to advance")
+
+        baseline_start = _newest(port)
+        time.sleep(4.0)
+        slow = WebSocketClient("127.0.0.1", port, "/ws", rcvbuf=4096)
+        slow_start = _newest(port)
+        shown_before = browser.evaluate("Number(document.getElementById('count').textContent)")
+        time.sleep(4.0)
+        shown_after = browser.evaluate("Number(document.getElementById('count').textContent)")
+        slow_end = _newest(port)
+        assert shown_after > shown_before + 10, "a stalled client must not stall the others"
+        assert _state(port)["clients"] == 2  # type: ignore[index]
+        backlog = 0
+        while True:
+            message = slow.receive()
+            n = struct.unpack(">I", message[:4])[0]
+            if json.loads(message[4:4 + n])["frame"] >= slow_end - 3:
+                break
+            backlog += 1
+        assert backlog < 20, "only what the kernel's socket buffers held: the server queues nothing"
+
+        browser.evaluate("document.getElementById('pause').click()")
+        time.sleep(0.5)
+        frame_id = browser.evaluate("Number(document.getElementById('frame').textContent)")
+        rect = browser.evaluate("(() => { const r = document.getElementById('camera').getBoundingClientRect(); "
+                                "return [r.left, r.top, r.width, r.height, window.devicePixelRatio]; })()")
+        shot = browser.screenshot()
+        assert browser.evaluate("Number(document.getElementById('frame').textContent)") == frame_id
+    finally:
+        if slow is not None:
+            slow.close()
+        if browser is not None:
+            browser.close()
+        run.stop()
+        run.close()
+        pty.close()
+
+    records = {r["frame"]: r for r in run.trace_records()}
+    window, baseline = range(slow_start + 1, slow_end), range(baseline_start + 1, slow_start)
+    assert len(window) > 30 and len(baseline) > 30
+    missing = [f for f in window if f not in records]
+    usual = [f for f in baseline if f not in records]
+    assert len(missing) <= len(usual) + 2, f"frames dropped while a client was stalled: {missing}; before: {usual}"
+
+    left, top, width, height, ratio = rect
+    assert ratio == 1 and (width, height) == (320 * SCALE, 240 * SCALE)
+    canvas = shot[int(top):int(top + height), int(left):int(left + width)]
+    frame = cv2.resize(canvas, (320, 240), interpolation=cv2.INTER_AREA)
+    record = records[frame_id]
+    red = _red_mask(canvas)
+    checked = 0
+    for y in range(130, 236, 8):
+        xs = np.flatnonzero(red[y * SCALE + 1]) / SCALE
+        for side in ("left", "right"):
+            expected = _lane_x(record.get(side), y)
+            if expected is None or not 4 <= expected <= 316:
+                continue
+            near = xs[np.abs(xs - expected) <= 6]
+            assert near.size, f"frame {frame_id} row {y}: no red near the traced {side} lane x {expected:.1f}"
+            assert abs(near.mean() - expected) <= 4.0, (side, y, near.mean(), expected)
+            checked += 1
+    assert checked >= 12, f"only {checked} lane rows checked"
+    assert frame.shape == (240, 320, 3)
+    if request.config.getoption("--update-refs") or not SCREENSHOT.exists():
+        SCREENSHOT.parent.mkdir(exist_ok=True)
+        cv2.imwrite(str(SCREENSHOT), shot)
+
+
+@pytest.mark.slow
+def test_nothing_is_rendered_while_nobody_watches(tmp_path: Path) -> None:
+    port = free_port()
+    run = Run(tmp_path, "--fps", "15", "--view", "--view-port", str(port))
+    try:
+        run.wait_up()
+        _wait(lambda: _state(port), 30, "the view server")
+        time.sleep(1.5)
+        client = WebSocketClient("127.0.0.1", port, "/ws")
+        message = client.receive()
+        n = struct.unpack(">I", message[:4])[0]
+        header = json.loads(message[4:4 + n])
+        camera = cv2.imdecode(np.frombuffer(message[4 + n:4 + n + header["camera"]], np.uint8), cv2.IMREAD_COLOR)
+        assert camera.shape == (240, 320, 3) and header["edges"] > 0
+        client.close()
+        _wait(lambda: _state(port)["clients"] == 0, 10, "the client to leave")  # type: ignore[index]
+    finally:
+        run.stop()
+        run.close()
+    log = run.stderr()
+    assert log.count("someone is watching") == 1 and "nobody is watching" in log
+    assert log.index("all 5 stages up") < log.index("someone is watching"), "no rendering before a client came"
