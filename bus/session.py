@@ -172,6 +172,8 @@ def access_control_dict() -> dict[str, Any]:
              "key_exprs": ["lanepilot/*/camera/frame", "lanepilot/*/preprocess/edges", "lanepilot/*/stats/*"]},
             {"id": "board-a-alive", "permission": "allow", "flows": ["ingress"], "messages": ["liveliness_token"],
              "key_exprs": ["lanepilot/*/alive/*"]},
+            {"id": "board-a-params", "permission": "allow", "flows": ["ingress"], "messages": ["put", "reply"],
+             "key_exprs": ["lanepilot/*/params/**"]},
             {"id": "viewer-params", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
              "key_exprs": ["lanepilot/*/params/**"]},
         ],
@@ -183,7 +185,8 @@ def access_control_dict() -> dict[str, Any]:
         ],
         "policies": [
             {"rules": ["everything"], "subjects": ["local", "board-b"]},
-            {"rules": ["send-to-remotes", "watch", "board-a-publish", "board-a-alive"], "subjects": ["board-a"]},
+            {"rules": ["send-to-remotes", "watch", "board-a-publish", "board-a-alive", "board-a-params"],
+             "subjects": ["board-a"]},
             {"rules": ["send-to-remotes", "watch", "viewer-params"], "subjects": ["viewer"]},
         ],
     }

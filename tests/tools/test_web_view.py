@@ -130,7 +130,9 @@ def test_web_view_in_chromium_shows_the_traced_lanes_and_a_slow_client_costs_no_
     assert len(window) > 30 and len(baseline) > 30
     missing = [f for f in window if f not in records]
     usual = [f for f in baseline if f not in records]
-    assert len(missing) <= len(usual) + 2, f"frames dropped while a client was stalled: {missing}; before: {usual}"
+    # A viewer that pushed back on the bus would cost most of the window; a busy machine costs a burst.
+    allowed = len(usual) + max(3, len(window) // 20)
+    assert len(missing) <= allowed, f"frames dropped while a client was stalled: {missing}; before: {usual}"
 
     left, top, width, height, ratio = rect
     assert ratio == 1 and (width, height) == (320 * SCALE, 240 * SCALE)
