@@ -169,6 +169,8 @@ def _blob_view(value: Any) -> bytes | bytearray | memoryview:
     """The blob's bytes without a copy: an array (a frame's pixels) is joined into the payload straight
     from its own memory instead of through ``tobytes()``, which would copy 230 KB a frame once more."""
     if isinstance(value, np.ndarray):
+        if value.size == 0:
+            return b""
         return memoryview(np.ascontiguousarray(value)).cast("B")
     if isinstance(value, bytes | bytearray | memoryview):
         return value

@@ -15,6 +15,7 @@ from lanepilot.bus.messages import (
     Edges,
     Frame,
     Header,
+    Lanes,
     SerialDecision,
     Steering,
     schemas,
@@ -42,6 +43,15 @@ def test_edges_round_trip_in_both_encodings(encoding: int) -> None:
     np.testing.assert_array_equal(back.image(), edges)
     if encoding == EDGES_PACKED:
         assert len(payload) < HEADER_SIZE + 100 + 320 * 240 // 8
+
+
+def test_a_frame_without_any_hough_segment_still_encodes() -> None:
+    """An empty (0, 4) array has a zero in its shape; a frame with no line in view must still be sent."""
+    for segments in (np.zeros((0, 4), np.int16), np.array([[1, 2, 3, 4]], np.int16)):
+        msg = Lanes(width=320, height=240, n_segments=len(segments), segments=segments)
+        back = Lanes.decode(msg.encode())
+        assert back.n_segments == len(segments)
+        np.testing.assert_array_equal(np.frombuffer(back.segments, np.int16).reshape(-1, 4), segments)
 
 
 def test_none_fields_survive_as_none() -> None:

@@ -64,10 +64,15 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
             assert all(lpwm > rpwm for lpwm, rpwm in right_turns), right_turns
             centred = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if v == 50]
             assert all(d <= 1 for d in centred), centred
-            far = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if abs(v - 50) >= 20]
-            near = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if 5 <= abs(v - 50) <= 10]
-            assert far and near
-            assert statistics.mean(far) > statistics.mean(near), "a larger offset must turn harder"
+            # Proportional: the differential grows with the offset. The road's sweep decides which offsets
+            # appear, so compare every pair of settled lines whose offsets differ by at least 10 units.
+            by_offset = [(abs(v - 50), abs(lpwm - rpwm)) for v, lpwm, rpwm in driving]
+            pairs = [(d_far, d_near) for o_far, d_far in by_offset for o_near, d_near in by_offset
+                     if o_far - o_near >= 10]
+            assert pairs, sorted({o for o, _ in by_offset})
+            assert all(d_far >= d_near for d_far, d_near in pairs), "a larger offset must never turn less"
+            assert statistics.mean(d for d, _ in pairs) > statistics.mean(d for _, d in pairs), \
+                "a larger offset must turn harder"
 
             motors = sim.motors(start)
             assert motors and all(0 <= m.left <= 255 and 0 <= m.right <= 255 for m in motors)
