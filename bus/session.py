@@ -10,11 +10,13 @@ Topologies on one board:
   stage is a client that connects to it. Stages never listen, so nothing but the router is reachable.
   Two boards always use it: only the routers link, and they hold TLS and access control.
 
-The default was chosen by the perf suite (``lanepilot perf``, perf/README.md), both run side by side
-on two cores. The peer mesh saves the router's relay on every message, a sixth of the pipeline's
-CPU at 30 fps: against the router it measured 4-6 % less CPU per frame in total, 8-40 % more frames/s
-unpaced, 20 MB less PSS and a slightly earlier first command; the median latencies were within noise
-of each other. Nothing but loopback is reachable in either.
+The default was chosen by the perf suite (``lanepilot perf``, perf/README.md), which runs both side
+by side. The router relays every message, and its relay alone is about a seventh of the pipeline's
+CPU at 30 fps (0.9 of 6.6 ms a frame); the peer mesh moves part of that into the stages, which then
+send to each subscriber themselves. Over two suite runs and an interleaved A/B, on two cores and on
+one, the peer mesh gave 7-53 % more frames/s unpaced, CPU per frame from 12 % less to 4 % more
+(less in five of six comparisons), 7-24 MB less PSS and a first command 0.3-0.7 s sooner; median
+latencies were the same within the machine's noise. Nothing but loopback is reachable in either.
 
 Multicast scouting is off in both: stages find each other only through the configured endpoints.
 Shared memory is on, with Zenoh's transport optimisation so large payloads (frames, edges) travel

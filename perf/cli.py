@@ -61,6 +61,7 @@ def _emit(lines: list[str]) -> None:
 
 
 def cmd_perf(args: argparse.Namespace) -> int:
+    from lanepilot.config import ConfigError
     from lanepilot.perf import report, verdicts
     from lanepilot.perf.budgets import load_budgets
     from lanepilot.perf.configs import FULL, PINNINGS, QUICK
@@ -68,6 +69,8 @@ def cmd_perf(args: argparse.Namespace) -> int:
 
     budgets = load_budgets()
     configs = _configurations(args.configs)
+    if args.quick and args.update_baseline:
+        raise ConfigError("--update-baseline needs a full run, not --quick")
     pinnings = args.cpus or list(PINNINGS)
     result = run_suite(configs, pinnings, QUICK if args.quick else FULL)
 
@@ -81,9 +84,11 @@ def cmd_perf(args: argparse.Namespace) -> int:
         lines += ["", f"targets (taskset -c {budgets.pinning}, from {Path(budgets.source).name}):",
                   *report.target_table(targets)]
     baseline_path = args.baseline or verdicts.BASELINE_FILE
-    baseline = verdicts.load_baseline(baseline_path)
+    baseline = None if args.quick else verdicts.load_baseline(baseline_path)
     compared: list[verdicts.BaselineVerdict] = []
-    if baseline is None:
+    if args.quick:
+        lines += ["", "quick run: its figures are not compared with the baseline"]
+    elif baseline is None:
         lines += ["", f"no baseline at {baseline_path}; --update-baseline writes one"]
     else:
         compared = verdicts.compare_baseline(result.derived, baseline, budgets)

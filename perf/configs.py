@@ -62,7 +62,7 @@ class Lengths:
 
 FULL = Lengths(max_rate=2000, paced_30=360, paced_90=1800, floor_s=6.0)
 """12 s at 30 fps gives a p99 from 300+ steady frames; 20 s at 90 fps resolves 0.1 % of drops."""
-QUICK = Lengths(max_rate=100, paced_30=24, paced_90=45, floor_s=1.5)
+QUICK = Lengths(max_rate=100, paced_30=45, paced_90=45, floor_s=1.5)
 """A smoke run: every measurement, none of it meaningful as a figure."""
 
 

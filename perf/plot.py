@@ -23,7 +23,7 @@ def _stacked(ax, names: list[str], parts: list[dict[str, float]], unit: str, tit
         bottoms = [b + v for b, v in zip(bottoms, values, strict=True)]
     ax.set_ylabel(unit)
     ax.set_title(title)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
 
 
 def _pipeline(config: str, metrics: RunMetrics | None, what: str) -> dict[str, float]:
@@ -45,7 +45,7 @@ def draw(result: SuiteResult, path: Path) -> Path:
     main = pinnings[0]
     by_config = {n: r for n, r in result.runs[main].items() if r}
     names = list(by_config)
-    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8))
 
     ax = axes[0][0]
     for i, pinning in enumerate(pinnings):

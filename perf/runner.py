@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import logging
 import socket
+import subprocess
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -116,7 +117,7 @@ def _timeout_s(spec: RunSpec) -> float:
 def _finish(launch: Launch, spec: RunSpec, what: str) -> None:
     try:
         code = launch.wait(_timeout_s(spec))
-    except Exception:
+    except subprocess.TimeoutExpired:
         launch.kill()
         raise RunFailed(f"{spec.label}: {what} did not finish\n{launch.log_tail()}") from None
     if code != 0:
@@ -177,18 +178,20 @@ def run_two_boards(spec: RunSpec, folder: Path, lab: TwoBoardLab) -> RunResult:
         port.close()
     summary = Summary(board_a.summary.frames_captured,
                       {**board_b.summary.bytes_per_msg, **board_a.summary.bytes_per_msg})
-    return _result(spec, board_a, summary, _read_trace(trace), port, samples,
+    return _result(spec, board_a, summary, _read_trace(trace), None, samples,
                    {"A": board_a.pid, "B": board_b.pid})
 
 
-def _result(spec: RunSpec, launch: Launch, summary: Summary, records: list[dict[str, Any]], port: DrainedPty,
-            samples: Samples, boards: dict[str, int]) -> RunResult:
+def _result(spec: RunSpec, launch: Launch, summary: Summary, records: list[dict[str, Any]],
+            port: DrainedPty | None, samples: Samples, boards: dict[str, int]) -> RunResult:
+    """Times are from ``launch``; on two boards that is board A's, and board B's port has long been
+    writing its stale stops by then, so no first-byte time is given (``port`` None)."""
     if not records:
         raise RunFailed(f"{spec.label}: no frame reached the serial stage\n{launch.log_tail()}")
     if summary.frames_captured is None:
         raise RunFailed(f"{spec.label}: no run summary in the log\n{launch.log_tail()}")
     return RunResult(spec, launch.started_ns, records, summary.frames_captured, summary.bytes_per_msg,
-                     launch.live_ns, port.first_byte_ns, samples, boards)
+                     launch.live_ns, port.first_byte_ns if port is not None else None, samples, boards)
 
 
 def run(spec: RunSpec, folder: Path, lab: TwoBoardLab | None) -> RunResult:

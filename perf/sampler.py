@@ -1,4 +1,4 @@
-"""Samples a run's processes from /proc while it runs: CPU time ten times a second, memory twice.
+"""Samples a run's processes from /proc while it runs: CPU time four times a second, memory twice.
 
 CPU per frame is then the CPU used between two samples inside the steady part of the run, divided by
 the frames decided between them; memory is each process's last reading inside that part (late in the
@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 
 from lanepilot.perf.procfs import LAUNCHER, Memory, cpu_seconds, memory, pipeline_processes
 
-CPU_PERIOD_S = 0.1
-MEMORY_EVERY = 5
+CPU_PERIOD_S = 0.25
+"""Reading every thread's schedstat of a dozen processes costs the suite CPU on the cores it measures;
+four times a second is plenty, since frames are counted between the exact sample times."""
+MEMORY_EVERY = 2
 
 
 @dataclass
