@@ -9,20 +9,18 @@ Each configuration's runs are also kept, as ``lanepilot sim --all`` writes them.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import os
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import load_config, parse_override
 from lanepilot.lifecycle import setup_logging
 
 from .batch import run_all, table
 from .options import SimOptions
 from .track import builtin_tracks
-from .tune import Condition
+from .tune import Condition, config_for, overrides_by_rate
 
 log = logging.getLogger("sim")
 
@@ -44,33 +42,33 @@ def main(argv: list[str] | None = None) -> int:
                         help="FPS:SMOOTHING[:LATENCY] each")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="pipeline config override for every run (repeatable)")
+    parser.add_argument("--set-at", action="append", default=[], nargs=2, metavar=("FPS", "SECTION.KEY=VALUE"),
+                        help="override for the runs at one frame rate (repeatable)")
     parser.add_argument("--laps", type=int, help="override the loops' laps (quick checks)")
     args = parser.parse_args(argv)
     setup_logging("bench")
     os.environ["LANEPILOT_LOG"] = "WARNING"
-    overrides: dict[str, dict[str, Any]] = {}
-    for text in args.set:
-        section, key, value = parse_override(text)
-        overrides.setdefault(section, {})[key] = value
+    layers = overrides_by_rate(args.set, args.set_at)
     tracks = builtin_tracks()
     results: dict[str, list[dict[str, Any]]] = {}
     blocks = []
     for text in args.configurations:
         cond = Condition.parse(text)
-        base = load_config(overrides=overrides)
-        base = dataclasses.replace(base, tracking=dataclasses.replace(base.tracking, smoothing=cond.smoothing))
+        base = config_for(layers, cond)
         options = SimOptions(fps=cond.fps, latency_frames=cond.latency, laps=args.laps, video=False)
         label = f"{cond.fps:g}fps-{cond.smoothing}" + (f"-lat{cond.latency}" if cond.latency else "")
         runs = run_all(tracks, options, base, args.out / label)
         results[str(cond)] = runs
         blocks.append(table(runs, f"{cond}"))
-        (args.out / "benchmark.json").write_text(json.dumps({"set": args.set, "results": results}, indent=1) + "\n")
+        (args.out / "benchmark.json").write_text(
+            json.dumps({"set": args.set, "set_at": args.set_at, "results": results}, indent=1) + "\n")
         if any(r["end"] == "interrupted" for r in runs):
             return 130
     lines = ["| configuration | completed | departures | max offset cm | mean offset cm | distance m | frames |",
              "|---|---|---|---|---|---|---|"]
     lines += [summary_row(c, runs) for c, runs in results.items()]
-    text = ("overrides: " + (", ".join(args.set) or "none") + "\n\n" + "\n".join(lines) + "\n\n"
+    at = [f"at {fps} fps {kv}" for fps, kv in args.set_at]
+    text = ("overrides: " + (", ".join([*args.set, *at]) or "none") + "\n\n" + "\n".join(lines) + "\n\n"
             + "\n".join(f"```\n{b}```" for b in blocks))
     (args.out / "benchmark.md").write_text(text)
     log.info("benchmark table in %s", args.out / "benchmark.md")

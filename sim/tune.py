@@ -10,7 +10,6 @@ what justifies the defaults in ``firmware/src/lp_config.h`` (see sim/README.md).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import json
 import logging
@@ -46,6 +45,24 @@ class Condition:
 
     def __str__(self) -> str:
         return f"{self.fps:g} fps {self.smoothing}" + (f" +{self.latency}" if self.latency else "")
+
+
+def overrides_by_rate(sets: list[str], sets_at: list[list[str]]) -> dict[float | None, dict[str, dict[str, Any]]]:
+    """``--set`` (every run, key None) and ``--set-at FPS S.K=V`` (runs at that frame rate) as config layers."""
+    layers: dict[float | None, dict[str, dict[str, Any]]] = {None: {}}
+    for fps, text in [(None, t) for t in sets] + [(float(f), t) for f, t in sets_at]:
+        section, key, value = parse_override(text)
+        layers.setdefault(fps, {}).setdefault(section, {})[key] = value
+    return layers
+
+
+def config_for(layers: dict[float | None, dict[str, dict[str, Any]]], cond: Condition):  # type: ignore[no-untyped-def]
+    """The pipeline config of one condition: defaults, ``--set``, then ``--set-at`` for its rate."""
+    merged: dict[str, dict[str, Any]] = {k: dict(v) for k, v in layers[None].items()}
+    for section, values in layers.get(cond.fps, {}).items():
+        merged.setdefault(section, {}).update(values)
+    merged.setdefault("tracking", {})["smoothing"] = cond.smoothing
+    return load_config(overrides=merged)
 
 
 def score(runs: list[dict[str, Any]]) -> tuple[int, float, float]:
@@ -87,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="explicit candidates (instead of the --kp/--ki/--kd grid)")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="pipeline config override for every run (repeatable)")
+    parser.add_argument("--set-at", action="append", default=[], nargs=2, metavar=("FPS", "SECTION.KEY=VALUE"),
+                        help="override for the runs at one frame rate (repeatable)")
     args = parser.parse_args(argv)
     setup_logging("tune")
     os.environ["LANEPILOT_LOG"] = "WARNING"
@@ -97,18 +116,14 @@ def main(argv: list[str] | None = None) -> int:
         grid = [tuple(float(v) for v in c.split(",")) for c in args.candidates]
     else:
         grid = list(itertools.product(args.kp, args.ki, args.kd))
-    overrides: dict[str, dict[str, Any]] = {}
-    for text in args.set:
-        section, key, value = parse_override(text)
-        overrides.setdefault(section, {})[key] = value
+    layers = overrides_by_rate(args.set, args.set_at)
     args.out.mkdir(parents=True, exist_ok=True)
     results: list[dict[str, Any]] = []
     start = time.monotonic()
     for n, pid in enumerate(grid, 1):
         by_condition: dict[str, list[dict[str, Any]]] = {}
         for cond in conditions:
-            base = load_config(overrides=overrides)
-            base = dataclasses.replace(base, tracking=dataclasses.replace(base.tracking, smoothing=cond.smoothing))
+            base = config_for(layers, cond)
             options = SimOptions(fps=cond.fps, latency_frames=cond.latency, pid=pid, video=False)  # type: ignore[arg-type]
             runs = []
             for track in tracks:
@@ -123,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             by_condition[str(cond)] = runs
         all_runs = [r for runs in by_condition.values() for r in runs]
         results.append({"pid": list(pid), "score": list(score(all_runs)), "by_condition": by_condition,
-                        "set": args.set})
+                        "set": args.set, "set_at": args.set_at})
         log.info("[%d/%d] gains %s: failures %d, worst %.1f cm, mean %.1f cm (%.0f s so far)", n, len(grid), pid,
                  *score(all_runs), time.monotonic() - start)
         (args.out / "results.json").write_text(json.dumps(results, indent=1) + "\n")

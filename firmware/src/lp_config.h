@@ -89,13 +89,13 @@
 /* ---- PID: gains tuned in the closed-loop simulator (sim/README.md, "Gains"), not yet on a car. ------- */
 /* Units: output in PWM counts per unit of error (error = 50 - v, v in 1..99); Ki per second; Kd in s. */
 #ifndef LP_PID_KP
-#define LP_PID_KP 0.4f
+#define LP_PID_KP 0.3f
 #endif
 #ifndef LP_PID_KI
 #define LP_PID_KI 0.0f
 #endif
 #ifndef LP_PID_KD
-#define LP_PID_KD 0.0f
+#define LP_PID_KD 0.1f
 #endif
 #ifndef LP_PID_SAMPLE_MS
 #define LP_PID_SAMPLE_MS 20U

@@ -1,0 +1,96 @@
+"""``lanepilot sim`` end to end: real stage processes over Zenoh, the serial stage on the world's pty,
+the firmware's host build on the simulated clock. Lockstep throughout; no assertion on wall time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
+
+TRACKS = Path(__file__).resolve().parent / "tracks"
+STOP_AFTER_FRAMES = 8
+
+
+def run_sim(tmp: Path, label: str, *args: str) -> tuple[int, dict[str, Any], list[dict[str, Any]], str]:
+    out = tmp / label
+    cmd = [sys.executable, "-m", "lanepilot.cli", "sim", "--out", str(out), *args]
+    env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp)}
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env, check=False)
+    summary_path = out / "summary.json"
+    assert summary_path.exists(), proc.stderr[-4000:]
+    records = [json.loads(line) for line in (out / "frames.jsonl").read_text().splitlines()]
+    return proc.returncode, json.loads(summary_path.read_text()), records, proc.stderr
+
+
+def _trajectory(records: list[dict[str, Any]]) -> list[tuple[Any, ...]]:
+    return [(r["frame"], r["t_s"], r["x"], r["y"], r["psi_deg"], r["value"], r["pwm_left"], r["pwm_right"],
+             r["position"]) for r in records]
+
+
+def test_ci_track_is_driven_within_the_lane_and_the_same_way_twice(tmp_path: Path) -> None:
+    """A curve, a gap and a faint stretch: completed, no departure, offset < 10 cm; lockstep repeats."""
+    track = str(TRACKS / "ci-short.toml")
+    code, first, records, err = run_sim(tmp_path, "first", "--track", track)
+    assert code == 0, err[-3000:]
+    assert first["completed"] and first["end"] == "finished", first
+    assert first["departures"] == 0 and first["max_offset_cm"] < 10.0, first
+    assert first["lost_decisions"] == 0, first
+    assert first["firmware"]["watchdog_trips"] == 0 and first["firmware"]["crc_errors"] == 0
+    assert {"video.mp4", "path.png", "positions.png", "offset.png", "summary.txt", "frames.jsonl"} <= {
+        p.name for p in (tmp_path / "first").iterdir()}
+    assert (tmp_path / "first" / "video.mp4").stat().st_size > 100_000
+    driving = [r for r in records if r["motors_on"]]
+    assert len(driving) > 0.9 * len(records), "the car drove the whole way"
+    assert all(r["decision"] for r in records), "every frame got its decision (lockstep)"
+    assert any(r["left_status"] != "measured" for r in records), "the gap was seen"
+
+    code, second, again, err = run_sim(tmp_path, "second", "--track", track, "--no-video")
+    assert code == 0, err[-3000:]
+    assert _trajectory(again) == _trajectory(records), "the same track twice gives the same trajectory"
+    assert second["max_offset_cm"] == first["max_offset_cm"]
+
+
+def test_without_steering_the_car_leaves_the_lane(tmp_path: Path) -> None:
+    code, summary, records, err = run_sim(tmp_path, "nosteer", "--track", str(TRACKS / "ci-short.toml"),
+                                          "--no-steer", "--no-video")
+    assert code == 3, err[-3000:]
+    assert summary["departures"] >= 1 and not summary["completed"], summary
+    assert summary["max_offset_cm"] > 20.0
+    assert all(r["value"] is not None for r in records[5:]), "the pipeline still ran and decided"
+
+
+def test_markers_cut_for_a_long_stretch_stop_tracking_after_8_frames_and_the_car(tmp_path: Path) -> None:
+    code, summary, records, err = run_sim(tmp_path, "cut", "--track", str(TRACKS / "cut.toml"), "--no-video")
+    assert summary["end"] == "stopped" and not summary["completed"], summary
+    started = next(i for i, r in enumerate(records) if r["stop"] is False)
+    stop_at = next(i for i in range(started, len(records)) if records[i]["stop"])
+    last_seen = max(i for i in range(stop_at) if "measured" in (records[i]["left_status"], records[i]["right_status"]))
+    assert stop_at - last_seen == STOP_AFTER_FRAMES, (last_seen, stop_at)
+    assert records[stop_at]["value"] == 0 and records[stop_at]["reason"] == "stop"
+    assert not records[stop_at + 1]["motors_on"], "the firmware stopped the motors on the stop value"
+    assert all(r["value"] == 0 for r in records[stop_at:]), "tracking stays stopped with no lane in view"
+    assert records[-1]["speed_mps"] < 0.005 and summary["distance_m"] < 6.0
+    assert summary["firmware"]["watchdog_trips"] == 0, "a commanded stop, not the watchdog"
+
+
+def test_stalled_pipeline_is_stopped_by_the_firmware_watchdog(tmp_path: Path) -> None:
+    code, summary, records, err = run_sim(tmp_path, "stall", "--track", str(TRACKS / "straight.toml"), "--no-video",
+                                          "--fps", "10", "--stall-serial-at", "4", "--decision-timeout", "0.1")
+    assert "serial stage (pid" in err and "frozen" in err, err[-3000:]
+    assert summary["end"] == "stopped", summary
+    assert summary["firmware"]["watchdog_trips"] >= 1, summary
+    stalled = [r for r in records if r["t_s"] >= 4.0]
+    assert stalled and all(not r["decision"] for r in stalled[1:]), "the UART went quiet"
+    driving_before = [r for r in records if 2.5 < r["t_s"] < 4.0]
+    assert driving_before and all(r["motors_on"] and r["value"] not in (None, 0) for r in driving_before)
+    off = next(r["t_s"] for r in records if r["t_s"] >= 4.0 and not r["motors_on"])
+    assert 4.4 <= off <= 4.7, "the watchdog (500 ms) stops the motors, not a stop command"
+    assert records[-1]["speed_mps"] < 0.005
