@@ -1,5 +1,5 @@
 /*
- * lanepilot firmware: build-time configuration (pins, defaults, provisional gains).
+ * lanepilot firmware: build-time configuration (pins, defaults, PID gains).
  *
  * Plain C preprocessor only, so the host core, the Arduino sketch and the simavr harness all read the
  * same file: change a pin here and the harness reports the new pin too.
