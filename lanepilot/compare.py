@@ -1,11 +1,13 @@
 """Process replay: re-run stage steps on a recording's inputs and diff their outputs with the recorded ones.
 
 Each stage is fed its own recorded input (hough the recorded edges, tracking the recorded lanes), so a
-difference points at one stage rather than at everything downstream of it. A live stage keeps only the
-newest input, so it skips some; the recorded outputs say which frames it processed, and exactly those
-inputs are fed, in recorded order, which keeps stateful stages (tracking's Kalman filters, serial's
-change detection) on the live sequence. Timing-only fields (write time, keepalive reasons) are not
-compared; floats are compared within tolerances, counts and enums exactly.
+difference points at one stage rather than at everything downstream of it. A recording made without a
+stage's input (edge maps of someone else's video are not kept in the repository's references) has it
+computed from the topic before it by the upstream stage's own step, which is then not itself compared.
+A live stage keeps only the newest input, so it skips some; the recorded outputs say which frames it
+processed, and exactly those inputs are fed, in recorded order, which keeps stateful stages (tracking's
+Kalman filters, serial's change detection) on the live sequence. Timing-only fields (write time,
+keepalive reasons) are not compared; floats are compared within tolerances, counts and enums exactly.
 
 The steps are the very objects the stage processes run (``stages/*/step.py``); serial's is its pure
 core driven by the recorded decision times, so no port is opened.
@@ -33,7 +35,7 @@ from lanepilot.bus.messages import (
     SerialDecision,
     Steering,
 )
-from lanepilot.bus.topics import FRAMES, STEERING
+from lanepilot.bus.topics import FRAMES, STEERING, TOPICS
 from lanepilot.config import AppConfig
 from lanepilot.recording import Recorded
 
@@ -208,6 +210,34 @@ def _diff_blob(topic: str, recorded: Message, replayed: Message, tolerances: dic
     return []
 
 
+def with_missing_inputs(records: list[Recorded], stages: list[str], config: AppConfig) -> list[Recorded]:
+    """``records`` plus, for each compared stage whose input topic was not recorded, that input made by
+    the upstream step from the topic before it, placed just after its source message."""
+    present = {r.topic.name for r in records}
+    makers: dict[str, Step] = {}
+    for stage in stages:
+        needed = STAGE_IO[stage][0]
+        upstream = next((s for s, (src, sink) in STAGE_IO.items() if sink == needed), None)
+        if needed in present or upstream is None or STAGE_IO[upstream][0] not in present:
+            continue
+        if upstream in stages:
+            raise ValueError(f"{upstream} cannot be compared: the recording has no {needed}")
+        makers[STAGE_IO[upstream][0]] = make_step(upstream, config, {})
+        log.info("%s: no %s in the recording; made from its %s by the %s step", stage, needed,
+                 STAGE_IO[upstream][0], upstream)
+    if not makers:
+        return records
+    filled: list[Recorded] = []
+    for rec in records:
+        filled.append(rec)
+        step = makers.get(rec.topic.name)
+        if step is not None:
+            sink = TOPICS[next(sk for src, sk in STAGE_IO.values() if src == rec.topic.name)]
+            made = step(rec.decode())
+            filled.append(Recorded(sink.key(rec.vehicle), rec.vehicle, sink, made.encode(), rec.log_time_ns, rec.index))
+    return filled
+
+
 def compare(records: Iterable[Recorded], stages: list[str], config: AppConfig,
             tolerances: dict[str, float] | None = None) -> list[StageResult]:
     """Re-run ``stages`` on the recording and diff; the recording is read into memory once."""
@@ -216,7 +246,7 @@ def compare(records: Iterable[Recorded], stages: list[str], config: AppConfig,
         if stage not in STAGE_IO:
             raise ValueError(f"stage {stage!r} cannot be replayed; choose from {', '.join(STAGE_IO)}")
     wanted = {t for s in stages for t in STAGE_IO[s]} | {"control"}
-    ordered = [r for r in records if r.topic.name in wanted]
+    ordered = [r for r in with_missing_inputs(list(records), stages, config) if r.topic.name in wanted]
     outputs: dict[str, dict[int, Recorded]] = defaultdict(dict)
     for rec in ordered:
         if rec.topic.name in {STAGE_IO[s][1] for s in stages}:

@@ -101,9 +101,9 @@ def _with_source_frames(records: list[Recorded], config: AppConfig, source: str)
     """The recording with its frames re-read from ``source`` (when it was recorded without them)."""
     if any(r.topic.name == "frames" for r in records):
         raise ConfigError("--frames-from: the recording has its own frames")
-    ids = [r.decode().header.frame_id for r in records if r.topic.name == "edges"]
+    ids = [r.decode().header.frame_id for r in records if r.topic.name in ("edges", "lanes")]
     if not ids:
-        raise ConfigError("--frames-from: the recording has no edges to compare preprocess with")
+        raise ConfigError("--frames-from: the recording has no edges or lanes to compare with")
     return itertools.chain(source_frames(config, source, max(ids)), records)
 
 
@@ -138,7 +138,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         records: Iterable[Recorded] = list(read_messages(args.files))
         if args.frames_from:
             records = _with_source_frames(list(records), config, args.frames_from)
-        results = compare(records, stages, config, _tolerances(args.tolerance))
+        try:
+            results = compare(records, stages, config, _tolerances(args.tolerance))
+        except ValueError as exc:
+            raise ConfigError(f"{args.files[0]}: {exc}") from None
         for result in results:
             log.info("%s", result.summary())
             for d in result.differences[:args.show]:

@@ -2,7 +2,9 @@
 
 The references in ``refs/`` were recorded from real runs (``lanepilot run --record``) without their frames,
 which are re-read from the same deterministic source at comparison time (``--frames-from``): the synthetic
-road, and the Udacity videos of the shared data folder (those skip when the data is absent).
+road, and the Udacity videos of the shared data folder (those skip when the data is absent). The Udacity
+references keep no edge maps either, so nothing derived from those frames' pixels is in the repository:
+their edges are recomputed by preprocess, and the stages from hough on are compared.
 ``pytest --update-refs`` re-records them; a changed reference must be explained in its commit.
 """
 
@@ -36,6 +38,8 @@ class Reference:
     source: str
     """``synthetic`` or a path inside the shared lane data folder."""
     flags: tuple[str, ...]
+    stages: str = ALL_STAGES
+    """The stages compared; without recorded edges preprocess has nothing to be compared with."""
 
     @property
     def path(self) -> Path:
@@ -48,12 +52,13 @@ class Reference:
         return self.source == "synthetic" or (lane_data_dir() / self.source).is_file()
 
 
+VIDEO_FLAGS = ("--camera", "dashcam", "--frames", "60", "--fps", "15", "--record-exclude", "frames,stats,edges")
 REFERENCES = (
-    Reference("synthetic", "synthetic", ("--frames", "90", "--fps", "30")),
-    Reference("udacity_solidWhiteRight", "udacity_p1/test_videos/solidWhiteRight.mp4",
-              ("--camera", "dashcam", "--frames", "60", "--fps", "15")),
-    Reference("udacity_solidYellowLeft", "udacity_p1/test_videos/solidYellowLeft_part00.mp4",
-              ("--camera", "dashcam", "--frames", "60", "--fps", "15")),
+    Reference("synthetic", "synthetic", ("--frames", "90", "--fps", "30", "--record-exclude", "frames,stats")),
+    Reference("udacity_solidWhiteRight", "udacity_p1/test_videos/solidWhiteRight.mp4", VIDEO_FLAGS,
+              "hough,tracking,serial"),
+    Reference("udacity_solidYellowLeft", "udacity_p1/test_videos/solidYellowLeft_part00.mp4", VIDEO_FLAGS,
+              "hough,tracking,serial"),
 )
 
 
@@ -63,7 +68,7 @@ def _record_reference(ref: Reference, tmp: Path) -> None:
     cwd = lane_data_dir() if ref.source != "synthetic" else tmp
     cmd = [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", "--vehicle", f"ref{uuid.uuid4().hex[:6]}",
            "--router", f"tcp/127.0.0.1:{free_port()}", "--source", ref.source, *ref.flags,
-           "--record", str(ref.path), "--record-exclude", "frames,stats"]
+           "--record", str(ref.path)]
     env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp), "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     result = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
@@ -88,12 +93,18 @@ def test_stages_reproduce_reference_recording(ref: Reference, tmp_path: Path, re
         REFS.mkdir(exist_ok=True)
         _record_reference(ref, tmp_path)
     assert ref.path.is_file(), f"missing reference {ref.path}; make it with pytest --update-refs"
-    code, report = _compare(ref.path, tmp_path / "report.json", frames_from=ref.source_arg())
+    code, report = _compare(ref.path, tmp_path / "report.json", frames_from=ref.source_arg(), stages=ref.stages)
     by_stage = {r["stage"]: r for r in report}
-    for stage in ALL_STAGES.split(","):
+    for stage in ref.stages.split(","):
         assert by_stage[stage]["compared"] >= 10, by_stage[stage]
         assert by_stage[stage]["ok"], by_stage[stage]
     assert code == 0
+    if "preprocess" not in ref.stages:
+        cmd = [sys.executable, "-m", "lanepilot.cli", "replay", str(ref.path), "--stages", ALL_STAGES, "--compare",
+               "--frames-from", ref.source_arg()]
+        refused = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+        assert refused.returncode == 2 and "preprocess cannot be compared" in refused.stderr, refused.stderr
+        assert "Traceback" not in refused.stderr
 
 
 def test_a_changed_parameter_fails_the_comparison_of_its_stage_only(tmp_path: Path) -> None:
