@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 METHODS = ("probabilistic", "standard")
@@ -18,13 +19,14 @@ def _band(value: object, name: str) -> tuple[float, float]:
     return low, high
 
 
-def _fraction_range(value: object, name: str) -> tuple[float, float]:
-    """A (low, high) pair of width fractions, 0 <= low <= high."""
+def _fraction_range(value: object, name: str, floor: float | None = 0.0) -> tuple[float, float]:
+    """A (low, high) pair of width fractions, floor <= low <= high (no floor: any finite pair)."""
     if not isinstance(value, (tuple, list)) or len(value) != 2:
         raise ValueError(f"{name} must be a pair [low, high], got {value!r}")
     low, high = float(value[0]), float(value[1])
-    if not 0.0 <= low <= high:
-        raise ValueError(f"{name} must satisfy 0 <= low <= high, got {value!r}")
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high) or (floor is not None and low < floor):
+        bound = "" if floor is None else f"{floor:g} <= "
+        raise ValueError(f"{name} must satisfy {bound}low <= high, got {value!r}")
     return low, high
 
 
@@ -101,7 +103,8 @@ class HoughParams:
         if self.selection not in SELECTIONS:
             raise ValueError(f"selection must be one of {', '.join(SELECTIONS)}, got {self.selection!r}")
         object.__setattr__(self, "lane_width_range", _fraction_range(self.lane_width_range, "lane_width_range"))
-        object.__setattr__(self, "vp_range", _fraction_range(self.vp_range, "vp_range"))
+        # A curve moves the vanishing point sideways, out of the frame: any finite range.
+        object.__setattr__(self, "vp_range", _fraction_range(self.vp_range, "vp_range", floor=None))
         if not 0.0 <= self.horizon_fraction < 1.0:
             raise ValueError(f"horizon_fraction must be in [0, 1), got {self.horizon_fraction}")
         if self.vp_tolerance < 0 or self.cluster_tolerance <= 0 or self.min_support < 0:

@@ -76,11 +76,26 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
     return line
 
 
-def _still_a_pair(left: Line, right: Line, width: int, y_b: float, params: HoughParams) -> bool:
-    """The width and straddle checks, on refitted lines."""
+def _gap_limits(step: float, width: int, params: HoughParams) -> tuple[float, float]:
+    """How far right (positive) or left of the left line the right line may cross the horizon row."""
+    return -max(step, params.vp_tolerance * width), params.vp_tolerance * width
+
+
+def _still_a_pair(
+    left: Line, right: Line, width: int, y_h: float, y_b: float, step: float, params: HoughParams
+) -> bool:
+    """The width, straddle and shared-vanishing-point checks, on refitted lines.
+
+    The refit lets each line settle on its own pixels; one that slid onto a car's edge or a kerb no
+    longer meets its partner near the horizon, and the pair is not a lane any more.
+    """
     xl, xr = left.x_at(y_b), right.x_at(y_b)
     lane = xr - xl
     if not (math.isfinite(lane) and params.lane_width_range[0] * width <= lane <= params.lane_width_range[1] * width):
+        return False
+    low, high = _gap_limits(step, width, params)
+    gap = right.x_at(y_h) - left.x_at(y_h)
+    if not (math.isfinite(gap) and low - step <= gap <= high + step):
         return False
     return not params.straddle or (xl < 0.5 * width < xr)
 
@@ -126,7 +141,8 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
 
     # Top peaks per side and vanishing point, then every left/right combination of them whose
     # vanishing points agree: the right line may meet the horizon row up to vp_tolerance of the width
-    # right of the left line (a horizon set a little low), or one grid step left of it.
+    # right of the left line (a horizon set a little low), or as far left of it, and at least one grid
+    # step (a curve turns the two lines' tangents either way).
     k = min(_PEAKS, n_bins)
     top_l = np.argpartition(-score_l, k - 1, axis=1)[:, :k]
     top_r = np.argpartition(-score_r, k - 1, axis=1)[:, :k]
@@ -137,6 +153,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
     lane_width = xr[None, :] - xl[:, None]
     gap = hr[None, :] - hl[:, None]
     w_lo, w_hi = params.lane_width_range
+    gap_lo, gap_hi = _gap_limits(step, width, params)
     # The stronger line must have min_support; the other only a fraction of it, since the vanishing
     # point and the width already pin it down (a faded line beside a clear one).
     strong = np.maximum(sl[:, None], sr[None, :]) >= max(min_votes, 1e-9)
@@ -146,8 +163,8 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
         & weak
         & (lane_width >= w_lo * width)
         & (lane_width <= w_hi * width)
-        & (gap >= -step - 1e-9)
-        & (gap <= params.vp_tolerance * width + 1e-9)
+        & (gap >= gap_lo - 1e-9)
+        & (gap <= gap_hi + 1e-9)
     )
     if params.straddle:
         ok &= (xl[:, None] < 0.5 * width) & (xr[None, :] > 0.5 * width)
@@ -169,7 +186,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
             i, j = np.unravel_index(int(flat_index), total.shape)
             left = line_to(float(hl[i]), float(xl[i]))
             right = line_to(float(hr[j]), float(xr[j]))
-            if _still_a_pair(left, right, width, y_b, params):
+            if _still_a_pair(left, right, width, y_h, y_b, step, params):
                 return PairResult(left=left, right=right, n_left=int(round(sl[i])), n_right=int(round(sr[j])))
     if not params.single_side:
         return empty

@@ -132,7 +132,8 @@ def test_straddle_demands_the_lane_under_the_camera() -> None:
     [
         {"selection": "best"},
         {"lane_width_range": (0.8, 0.2)},
-        {"vp_range": (-0.1, 0.5)},
+        {"vp_range": (0.5, -0.1)},
+        {"vp_range": (float("nan"), 0.5)},
         {"cluster_tolerance": 0.0},
         {"max_candidates": 0},
         {"horizon_fraction": 1.0},
