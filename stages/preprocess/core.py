@@ -114,12 +114,29 @@ def ridge_mask(gray: np.ndarray, params: PreprocessParams) -> np.ndarray:
     g = gray.astype(np.int16)
     if params.ridge_polarity == "dark":
         g = 255 - g
-    padded = np.pad(g, ((0, 0), (d, d)), mode="edge")
-    left = padded[:, : -2 * d]
-    right = padded[:, 2 * d :]
-    rise = np.minimum(g - left, g - right)
-    need = np.maximum(params.ridge_min_delta, params.ridge_contrast * np.maximum(left, right))
-    return (rise >= need) & (rise > 0)
+    rise, background = _rise(g, d, axis=1)
+    line = (rise >= np.maximum(params.ridge_min_delta, params.ridge_contrast * background)) & (rise > 0)
+    if params.dot_contrast > 0:
+        line |= _dots(g, rise, background, params)
+    return line
+
+
+def _rise(g: np.ndarray, d: int, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """How far each pixel stands above both its neighbours ``d`` away along ``axis``, and the brighter one."""
+    pad = ((0, 0), (d, d)) if axis == 1 else ((d, d), (0, 0))
+    padded = np.pad(g, pad, mode="edge")
+    before = padded[:, : -2 * d] if axis == 1 else padded[: -2 * d]
+    after = padded[:, 2 * d :] if axis == 1 else padded[2 * d :]
+    return np.minimum(g - before, g - after), np.maximum(before, after)
+
+
+def _dots(g: np.ndarray, rise: np.ndarray, background: np.ndarray, params: PreprocessParams) -> np.ndarray:
+    """Small spots (raised markers) standing out by ``dot_contrast`` across the row and along the column."""
+    need, d = params.dot_contrast, params.dot_max_px // 2 + 1
+    rise_h, background_h = _rise(g, d, axis=1)
+    rise_v, background_v = _rise(g, d, axis=0)
+    across = (rise_h >= np.maximum(params.ridge_min_delta, need * background_h)) & (rise_h > 0)
+    return across & (rise_v >= np.maximum(params.ridge_min_delta, need * background_v)) & (rise_v > 0)
 
 
 def _median_u8(channel: np.ndarray) -> int:

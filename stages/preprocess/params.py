@@ -34,6 +34,11 @@ class PreprocessParams:
     and ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two
     edges, and blobs wider than a line give nothing. ``clahe_clip`` > 0 equalises contrast locally
     first (shadows, night); ``yellow_weight`` > 0 lifts yellow paint, which is dark in plain grey.
+
+    ``dot_contrast`` > 0 (``ridge`` maps) also keeps raised pavement markers (Botts' dots): spots at
+    most ``dot_max_px`` rows tall that stand out by ``dot_contrast`` from the road both across and
+    along the row. A spot has to pass twice, so it may be fainter than a painted line; a step or a
+    long streak (tyre marks, a car's edge) is bright one way only and does not pass.
     """
 
     blur_kernel: int = 5  # ours: the paper names a Gaussian blur but no kernel; 5x5 is the usual choice
@@ -55,6 +60,8 @@ class PreprocessParams:
     color_darker: float = 0.0  # ours: Lab lightness a tape pixel lies below the floor's; 0 = any
     line_min_width_px: int = 1  # ours: narrowest run kept, at the working size
     line_max_width_px: int = 12  # ours: widest run kept (and the ridge filter's reach)
+    dot_contrast: float = 0.0  # ours, off: ridge contrast a raised pavement marker needs, seen both ways
+    dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
 
     def __post_init__(self) -> None:
         if self.blur_kernel < 0 or (self.blur_kernel > 1 and self.blur_kernel % 2 == 0):
@@ -88,6 +95,8 @@ class PreprocessParams:
             raise ValueError("ridge_min_delta must be in [0, 255] and ridge_contrast >= 0")
         if self.color_min_distance < 0 or self.color_darker < 0:
             raise ValueError("color_min_distance and color_darker must be >= 0")
+        if self.dot_contrast < 0 or self.dot_max_px < 1:
+            raise ValueError(f"need dot_contrast >= 0 and dot_max_px >= 1, got {self.dot_contrast}, {self.dot_max_px}")
         if not 1 <= self.line_min_width_px <= self.line_max_width_px:
             raise ValueError(
                 "line widths must satisfy 1 <= line_min_width_px <= line_max_width_px, "

@@ -20,7 +20,7 @@ from lanepilot.evaluation.runner import camera_for, run_sources
 
 # source: (both-lane k achieved, of n frames with both labelled), (all-labelled k, of n)
 ACHIEVED = {
-    "tusimple": ((9, 10), (9, 10)),
+    "tusimple": ((10, 10), (10, 10)),
     "culane": ((47, 57), (47, 57)),
     "tape": ((18, 18), (26, 31)),
 }

@@ -56,6 +56,16 @@ def test_ridge_finds_lines_not_steps() -> None:
     assert np.array_equal(dark, mask)
 
 
+def test_dots_pass_fainter_than_lines_but_streaks_do_not() -> None:
+    gray = np.full((40, 60), 140, np.uint8)
+    gray[10:13, 10:13] = 163  # a raised marker: 16 % above the road, 3 px square
+    gray[:, 40:43] = 163  # a long streak as faint: a line, but below ridge_contrast
+    lines = PreprocessParams(features="ridge", ridge_contrast=0.2)
+    assert not ridge_mask(gray, lines).any()
+    with_dots = ridge_mask(gray, PreprocessParams(features="ridge", ridge_contrast=0.2, dot_contrast=0.14))
+    assert with_dots[11, 11] and not with_dots[:, 35:].any()
+
+
 def test_color_mask_finds_tape_on_a_wooden_floor() -> None:
     floor = np.zeros((60, 80, 3), np.uint8)
     floor[:] = (40, 120, 220)  # orange wood (BGR)
@@ -153,6 +163,8 @@ def test_hough_validation(kwargs: dict) -> None:
         {"clahe_clip": -1.0},
         {"roi_bottom_fraction": 0.4},
         {"color_min_distance": -1.0},
+        {"dot_contrast": -0.1},
+        {"dot_max_px": 0},
     ],
 )
 def test_preprocess_validation(kwargs: dict) -> None:

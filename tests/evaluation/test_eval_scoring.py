@@ -83,7 +83,7 @@ def test_wilson_interval() -> None:
     zero = wilson(0, 10)
     assert zero.low == 0.0 and zero.high == pytest.approx(0.2775, abs=1e-4)
     full = wilson(10, 10)
-    assert full.low == pytest.approx(0.7225, abs=1e-4) and full.high == pytest.approx(1.0)
+    assert full.low == pytest.approx(0.7225, abs=1e-4) and full.high == 1.0 >= full.rate
     half = wilson(5, 10)
     assert (half.low, half.high) == (pytest.approx(0.2366, abs=1e-4), pytest.approx(0.7634, abs=1e-4))
     with pytest.raises(ValueError):
