@@ -206,8 +206,9 @@ def test_reacquires_after_a_jump() -> None:
     outs = [t.update(*road(c)) for c in truth]
     assert outs[0].left_status == SideStatus.REJECTED and outs[0].right_status == SideStatus.REJECTED
     first_measured = next(i for i, o in enumerate(outs) if o.left_status == SideStatus.MEASURED)
-    # Rejected for the whole predict-only budget, then re-initialised on the first frame after it.
-    assert first_measured == params.max_predict_frames
+    # Gated out while the detections agree with each other, then re-initialised: the filter was wrong.
+    assert first_measured == params.restart_after_rejected - 1
+    assert all(o.left_status == SideStatus.REJECTED for o in outs[:first_measured])
     for out, centre in zip(outs[first_measured:], truth[first_measured:], strict=True):
         assert out.left_status == SideStatus.MEASURED and out.right_status == SideStatus.MEASURED
         assert out.position_raw == pytest.approx(centre, abs=0.5), "re-initialised with the lanes' motion"
@@ -215,6 +216,22 @@ def test_reacquires_after_a_jump() -> None:
     assert not final.stop
     assert final.position == pytest.approx(truth[-1], abs=0.5)
     assert final.lane_width == pytest.approx(TOP_WIDTH, abs=0.5)
+
+
+def test_a_lane_that_reverses_faster_than_the_filter_is_followed_not_lost() -> None:
+    """An S-bend at 6 fps: the lanes sweep right, then back left ever faster. The constant-velocity
+    prediction runs on to the right and gates the detections out; agreeing ones restart the tracks."""
+    t = tracker()
+    warm_up(t, center=160.0)
+    centres = [160.0 + 6.0 * k for k in range(1, 6)]
+    centres += [centres[-1] - 3.0 * k * k for k in range(1, 7)] + [49.0]
+    outs = [t.update(*road(c)) for c in centres]
+    rejected = [i for i, o in enumerate(outs) if o.right_status == SideStatus.REJECTED]
+    assert rejected, "the reversal must outrun the gate, or this tests nothing"
+    assert len(rejected) < TrackingParams().restart_after_rejected
+    assert not any(o.right_status == SideStatus.LOST or o.stop for o in outs)
+    for out, centre in zip(outs[-4:], centres[-4:], strict=True):
+        assert out.position_raw == pytest.approx(centre, abs=3.0)
 
 
 def test_lost_side_does_not_restart_on_inconsistent_detections() -> None:

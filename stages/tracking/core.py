@@ -20,11 +20,13 @@ detection is predicted only (``predicted``), and so is one whose detection fails
 (``rejected``). After ``max_predict_frames`` frames without an update the side is ``lost``: it has
 no line, and the position comes from the other lane plus or minus half the recent lane width. A lost
 side re-initialises from detections once ``reacquire_frames`` consecutive ones agree with each other
-(within ``reacquire_tolerance_px`` at the ROI's top and bottom rows), so a track that diverged, or a
-lane that really jumped, is picked up again instead of being gated out forever; the filter restarts
-moving as the last two detections moved. Consecutive agreeing detections are counted while the side
-is still predicted, so a real jump is re-acquired on the first frame after the predict-only budget
-runs out. A prediction that leaves the frame by more than a frame's width is dropped (lost) at once.
+(within ``reacquire_tolerance_px`` at the ROI's top and bottom rows, of the last detection or of
+where the last two put this one), so a track that diverged, or a lane that really jumped, is picked
+up again instead of being gated out forever; the filter restarts moving as the last two detections
+moved. An active side whose detections are gated out ``restart_after_rejected`` frames running while
+agreeing with each other restarts at once: the filter, not the lane, is wrong (an S-bend at 6 fps
+reverses a lane's motion within a few frames, and the constant-velocity prediction runs off the
+other way). A prediction that leaves the frame by more than a frame's width is dropped (lost) at once.
 
 Pixel-valued parameters are given for a 320-pixel-wide frame (the paper's) and scaled by
 ``width / 320``.
@@ -126,7 +128,9 @@ class LaneTrack:
         self.line: Line | None = None
         self.status = SideStatus.LOST
         self._last_rows: tuple[float, float] | None = None
+        self._before_last_rows: tuple[float, float] | None = None
         self._agreeing = 0
+        self._rejected_run = 0
         self.restarted = False
 
     def _rows_x(self, line: Line) -> tuple[float, float]:
@@ -174,10 +178,18 @@ class LaneTrack:
         self._kf.P = np.block([[r, np.zeros((2, 2))], [np.zeros((2, 2)), self._pixel_cov(z, self._vel_var)]])
         self.active = True
         self.misses = 0
+        self._rejected_run = 0
+
+    def _close(self, rows_x: tuple[float, float], expected: tuple[float, float]) -> bool:
+        return max(abs(rows_x[0] - expected[0]), abs(rows_x[1] - expected[1])) <= self._tolerance
 
     def _agrees_with_last(self, rows_x: tuple[float, float]) -> bool:
-        last = self._last_rows
-        return last is not None and max(abs(rows_x[0] - last[0]), abs(rows_x[1] - last[1])) <= self._tolerance
+        last, before = self._last_rows, self._before_last_rows
+        if last is None:
+            return False
+        if self._close(rows_x, last):
+            return True
+        return before is not None and self._close(rows_x, (2 * last[0] - before[0], 2 * last[1] - before[1]))
 
     def step(self, detection: Line | None) -> SideStatus:
         """Advance one frame with this frame's detection (None if the side was not detected)."""
@@ -189,10 +201,15 @@ class LaneTrack:
         else:
             self._agreeing = self._agreeing + 1 if self._agrees_with_last(rows_x) else 1
         previous, self._last_rows = self._last_rows, rows_x
+        self._before_last_rows = previous if rows_x is not None else None
         self.restarted = False
 
         if self.active:
             self.status = self._step_active(rows_x)
+            self._rejected_run = self._rejected_run + 1 if self.status is SideStatus.REJECTED else 0
+            if min(self._rejected_run, self._agreeing) >= self._p.restart_after_rejected:
+                self.active = False
+                log.debug("%d agreeing detections gated out: restarting the track", self._rejected_run)
         if not self.active:
             if rows_x is not None and self._agreeing >= self._p.reacquire_frames:
                 self._start(rows_x, previous if self._agreeing > 1 else None)

@@ -24,6 +24,7 @@ class TrackingParams:
     gate_chi2: float = 13.8  # ours: chi-square, 2 dof, 99.9 %
     reacquire_frames: int = 2  # ours: agreeing detections needed to (re)start a lost side
     reacquire_tolerance_px: float = 16.0  # ours: how far apart consecutive detections may be to agree
+    restart_after_rejected: int = 3  # ours: agreeing detections gated out in a row that restart a track
     lane_width_alpha: float = 0.2  # ours: weight of the newest width in the recent lane width (EMA)
     position_measurement_std_px: float = 4.0  # ours: position filter's measurement noise
     position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
@@ -31,7 +32,8 @@ class TrackingParams:
     def __post_init__(self) -> None:
         if self.smoothing not in SMOOTHINGS:
             raise ValueError(f"smoothing must be one of {', '.join(SMOOTHINGS)}, got {self.smoothing!r}")
-        for name in ("paa_window", "stop_after_frames", "resume_after_frames", "reacquire_frames"):
+        for name in ("paa_window", "stop_after_frames", "resume_after_frames", "reacquire_frames",
+                     "restart_after_rejected"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if self.max_predict_frames < 0:
