@@ -38,6 +38,8 @@ _WEAK_SIDE = 0.25
 _PAIRS_TRIED = 5
 # Peaks kept per side and vanishing point before the pair search.
 _PEAKS = 4
+# Peaks per side, over all vanishing points, that the pair search combines.
+_PAIR_PEAKS = 64
 # A refit needs this many inlier pixels spread over this share of the rows below the horizon.
 _REFIT_MIN_PIXELS = 8
 _REFIT_MIN_SPAN = 0.15
@@ -74,6 +76,14 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
             return line
         line = Line(1.0 / a, -b / a)
     return line
+
+
+def _strongest(score: np.ndarray, x: np.ndarray, vp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``_PAIR_PEAKS`` best-scoring peaks of one side (all of them when there are fewer)."""
+    if score.size <= _PAIR_PEAKS:
+        return score, x, vp
+    keep = np.argpartition(-score, _PAIR_PEAKS - 1)[:_PAIR_PEAKS]
+    return score[keep], x[keep], vp[keep]
 
 
 def _gap_limits(step: float, width: int, params: HoughParams) -> tuple[float, float]:
@@ -150,6 +160,10 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
     sr = np.take_along_axis(score_r, top_r, axis=1).ravel()
     xl, xr = centres[top_l].ravel(), centres[top_r].ravel()
     hl, hr = np.repeat(vps, k), np.repeat(vps, k)
+    # Only the strongest peaks of each side go into the pair matrix, so a wide vanishing-point range
+    # (curves) costs linearly, not quadratically, in grid points.
+    sl, xl, hl = _strongest(sl, xl, hl)
+    sr, xr, hr = _strongest(sr, xr, hr)
     lane_width = xr[None, :] - xl[:, None]
     gap = hr[None, :] - hl[:, None]
     w_lo, w_hi = params.lane_width_range

@@ -194,3 +194,11 @@ def test_vp_grid_is_finer_than_the_scoring_tolerance() -> None:
     assert found.left is not None and found.right is not None
     for line, xb in ((found.left, 35.0), (found.right, 301.0)):
         assert math.isclose(line.x_at(H - 1), xb, abs_tol=0.01 * W)
+
+
+def test_vanishing_point_beside_the_frame_is_searched_when_asked() -> None:
+    edges = np.zeros((H, W), np.uint8)
+    cv2.line(edges, (-80, 60), (250, H - 1), 255, 1)  # a curve's near tape: it points left of the frame
+    bands = {"left_band_deg": (-85.0, -15.0), "right_band_deg": (15.0, 85.0), "horizon_fraction": 0.3}
+    beside = detect_lanes(edges, HoughParams(selection="vp", vp_range=(-0.5, 1.5), **bands))
+    assert beside.right is not None and abs(beside.right.x_at(H - 1) - 250) < 3
