@@ -65,6 +65,7 @@ class Detector:
         self.size = (config.capture.width, config.capture.height)
         self._pre = Preprocessor(config.preprocess)
         self._edges = np.empty((self.size[1], self.size[0]), np.uint8)
+        self._warm = False
 
     def roi_top(self) -> int:
         """The ROI's top row at the working size."""
@@ -72,6 +73,11 @@ class Detector:
 
     def __call__(self, image: np.ndarray) -> Detection:
         frame = resize_to(image, *self.size)
+        if not self._warm:
+            # OpenCV builds some tables on its first call (Lab conversion: about 50 ms here), once per
+            # process, which a car pays at start-up; one untimed run keeps it out of ms per frame.
+            detect_lanes(self._pre(frame, out=self._edges), self.config.hough)
+            self._warm = True
         start = time.perf_counter()
         edges = self._pre(frame, out=self._edges)
         found = detect_lanes(edges, self.config.hough)
