@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -177,6 +178,19 @@ def _gray(image: np.ndarray, params: PreprocessParams) -> np.ndarray:
     return gray
 
 
+def _yellow_ridges(bgr: np.ndarray, params: PreprocessParams) -> np.ndarray:
+    """Ridges of the yellow channel min(R, G) - B itself, in which grey road of any brightness is dark.
+
+    Yellow paint on pale concrete is hardly brighter than the concrete in grey, but stands far out
+    of it in this channel; lifting the grey by it (``yellow_weight``) cannot show that.
+    """
+    blue, green, red = bgr[:, :, 0], bgr[:, :, 1], bgr[:, :, 2]
+    yellow = cv2.subtract(cv2.min(red, green), blue)
+    if params.blur_kernel > 1:
+        yellow = cv2.GaussianBlur(yellow, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
+    return ridge_mask(yellow, replace(params, ridge_polarity="bright", dot_contrast=0.0))
+
+
 def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | None) -> np.ndarray:
     """Our feature maps, on the ROI's rows only; the rows above stay 0."""
     height, width = image.shape[:2]
@@ -192,7 +206,10 @@ def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | Non
         gray = _gray(band, params)
         if params.blur_kernel > 1:
             gray = cv2.GaussianBlur(gray, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
-        lines = run_centres(ridge_mask(gray, params), params.line_min_width_px, params.line_max_width_px)
+        ridges = ridge_mask(gray, params)
+        if params.yellow_ridge and band.ndim == 3:
+            ridges |= _yellow_ridges(band, params)
+        lines = run_centres(ridges, params.line_min_width_px, params.line_max_width_px)
         if params.features == "ridge+canny":
             cv2.bitwise_or(lines, cv2.Canny(gray, params.canny_low, params.canny_high), dst=lines)
         edges[top:] = lines

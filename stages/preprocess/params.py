@@ -34,6 +34,8 @@ class PreprocessParams:
     and ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two
     edges, and blobs wider than a line give nothing. ``clahe_clip`` > 0 equalises contrast locally
     first (shadows, night); ``yellow_weight`` > 0 lifts yellow paint, which is dark in plain grey.
+    ``yellow_ridge`` also runs the ridge filter on the yellow channel ``min(R, G) - B`` itself, where
+    yellow paint stands out even on pale concrete that is as bright as the paint in grey.
 
     ``dot_contrast`` > 0 (``ridge`` maps) also keeps raised pavement markers (Botts' dots): spots at
     most ``dot_max_px`` rows tall that stand out by ``dot_contrast`` from the road both across and
@@ -60,6 +62,7 @@ class PreprocessParams:
     color_darker: float = 0.0  # ours: Lab lightness a tape pixel lies below the floor's; 0 = any
     line_min_width_px: int = 1  # ours: narrowest run kept, at the working size
     line_max_width_px: int = 12  # ours: widest run kept (and the ridge filter's reach)
+    yellow_ridge: bool = False  # ours, off: also find ridges in the yellow channel min(R, G) - B itself
     dot_contrast: float = 0.0  # ours, off: ridge contrast a raised pavement marker needs, seen both ways
     dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
 

@@ -21,7 +21,7 @@ from lanepilot.evaluation.runner import camera_for, run_sources
 # source: (both-lane k achieved, of n frames with both labelled), (all-labelled k, of n)
 ACHIEVED = {
     "tusimple": ((10, 10), (10, 10)),
-    "culane": ((47, 57), (47, 57)),
+    "culane": ((49, 57), (49, 57)),
     "tape": ((18, 18), (29, 31)),
 }
 # The paper's pipeline as it is (preset and camera "paper"), measured for the record: it must not

@@ -6,6 +6,7 @@ their docstrings say, and that leaving them at their defaults changes nothing.""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -64,6 +65,14 @@ def test_dots_pass_fainter_than_lines_but_streaks_do_not() -> None:
     assert not ridge_mask(gray, lines).any()
     with_dots = ridge_mask(gray, PreprocessParams(features="ridge", ridge_contrast=0.2, dot_contrast=0.14))
     assert with_dots[11, 11] and not with_dots[:, 35:].any()
+
+
+def test_yellow_ridge_finds_yellow_paint_on_pale_concrete() -> None:
+    image = np.full((H, W, 3), (165, 175, 180), np.uint8)  # pale concrete, BGR
+    image[:, 100:104] = (60, 190, 215)  # yellow paint: about as bright as the concrete in grey
+    grey_only = PreprocessParams(features="ridge", ridge_contrast=0.2, yellow_weight=1.0)
+    assert not preprocess(image, grey_only)[:, 95:110].any()
+    assert preprocess(image, replace(grey_only, yellow_ridge=True))[H - 1, 95:110].any()
 
 
 def test_color_mask_finds_tape_on_a_wooden_floor() -> None:
