@@ -97,7 +97,8 @@ def _still_a_pair(
     """The width, straddle and shared-vanishing-point checks, on refitted lines.
 
     The refit lets each line settle on its own pixels; one that slid onto a car's edge or a kerb no
-    longer meets its partner near the horizon, and the pair is not a lane any more.
+    longer meets its partner near the horizon, and the pair is not a lane any more. Two grid steps of
+    slack: a line of sparse dots is refitted with a shakier slope, which swings it at the horizon.
     """
     xl, xr = left.x_at(y_b), right.x_at(y_b)
     lane = xr - xl
@@ -105,7 +106,7 @@ def _still_a_pair(
         return False
     low, high = _gap_limits(step, width, params)
     gap = right.x_at(y_h) - left.x_at(y_h)
-    if not (math.isfinite(gap) and low - step <= gap <= high + step):
+    if not (math.isfinite(gap) and low - 2 * step <= gap <= high + 2 * step):
         return False
     return not params.straddle or (xl < 0.5 * width < xr)
 
