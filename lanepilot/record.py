@@ -365,6 +365,32 @@ def _run_recording(args: argparse.Namespace) -> Iterator[None]:
             yield
 
 
+@contextlib.contextmanager
+def recording_of(config: Any, out: Path, exclude: str | None = None) -> Iterator[None]:
+    """A recorder on ``config``'s bus for the length of the block: for runs that build their config
+    themselves (``lanepilot sim``) rather than from ``run``'s flags. The launcher must wait for the
+    ``recorder`` companion before it starts the source. The serial port is recorded by its file name
+    only: a pty's path is this machine's, and a recording (a committed replay reference) travels."""
+    import dataclasses
+    import tempfile
+
+    from lanepilot.config import dumps_json
+    from lanepilot.runhooks import companion_process
+
+    port_name = Path(config.serial.port).name
+    portable = dataclasses.replace(config, serial=dataclasses.replace(config.serial, port=port_name))
+    with tempfile.NamedTemporaryFile("w", prefix="lanepilot-recorder-", suffix=".json", delete=False) as f:
+        f.write(dumps_json(portable))
+    argv = ["record", str(out), "--config-json", f.name, "--connect-timeout", str(config.launcher.start_timeout_s)]
+    if exclude:
+        argv += ["--exclude", exclude]
+    try:
+        with companion_process(argv, "recorder"):
+            yield
+    finally:
+        Path(f.name).unlink(missing_ok=True)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from lanepilot.cli import _config_flags
 

@@ -64,6 +64,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     out = p.add_argument_group("outputs")
     out.add_argument("--out", type=Path, help="output folder (default runs/sim/<time>-<track>)")
     out.add_argument("--no-video", action="store_true", help="skip the annotated video")
+    out.add_argument("--record", type=Path, metavar="FILE", help="record every topic of the run to MCAP (one track)")
+    out.add_argument("--record-exclude", metavar="TOPICS", help="record all topics but these, comma-separated")
     pipe = p.add_argument_group("pipeline")
     pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
     pipe.add_argument("--preset", help="algorithm values (default paper)")
@@ -130,6 +132,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     os.environ["LANEPILOT_LOG"] = args.stage_log_level
     label = "all" if args.all else tracks[0].name
     out = args.out or Path("runs") / "sim" / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
+    if args.record and args.all:
+        raise ConfigError("--record records one run; give --track instead of --all")
     if args.all:
         from lanepilot.sim.batch import run_all, table
 
@@ -141,7 +145,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from lanepilot.sim.report import summary_text
     from lanepilot.sim.runner import run_track
 
-    result = run_track(tracks[0], options, base, out, router=args.router)
+    result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
+                       record_exclude=args.record_exclude)
     for line in summary_text(result.summary).splitlines():
         log.info("%s", line)
     log.info("outputs in %s", out)

@@ -9,6 +9,7 @@ flag and ends both. Then the outputs are written (``report.py``).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import os
@@ -20,6 +21,7 @@ from typing import Any
 
 from lanepilot.config import AppConfig
 from lanepilot.launcher import Launcher, run_dir
+from lanepilot.record import recording_of
 from lanepilot.stages.preprocess.core import roi_top_row
 
 from .firmware import Firmware, host_library
@@ -69,8 +71,9 @@ def pipeline_config(base: AppConfig, options: SimOptions, port: Path, router: st
 
 
 def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path | None, *,
-              router: str | None = None) -> RunResult:
-    """Drive ``track`` once with the whole pipeline; writes the outputs to ``out_dir`` (if given)."""
+              router: str | None = None, record: Path | None = None, record_exclude: str | None = None) -> RunResult:
+    """Drive ``track`` once with the whole pipeline; writes the outputs to ``out_dir`` (if given) and,
+    with ``record``, every topic of the run to that MCAP file (a replay reference from the simulator)."""
     track = with_laps(track, options.laps)
     lib = host_library()
     link = run_dir(base.vehicle) / f"sim-uart-{os.getpid()}"
@@ -83,7 +86,7 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
         out_dir.mkdir(parents=True, exist_ok=True)
         if options.video:
             video = VideoWriter(out_dir / "video.mp4", options.fps, world)
-    launcher = Launcher(config, status=False)
+    launcher = Launcher(config, status=False, companions=frozenset({"recorder"} if record else ()))
 
     def serial_pid() -> int | None:
         for managed in launcher.stages:
@@ -97,7 +100,8 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
     thread = threading.Thread(target=shell.run, name="sim-world", daemon=True)
     thread.start()
     try:
-        code = launcher.run()
+        with recording_of(config, record, record_exclude) if record else contextlib.nullcontext():
+            code = launcher.run()
     finally:
         launcher.stop_flag.set()
         thread.join()

@@ -94,3 +94,24 @@ def test_stalled_pipeline_is_stopped_by_the_firmware_watchdog(tmp_path: Path) ->
     off = next(r["t_s"] for r in records if r["t_s"] >= 4.0 and not r["motors_on"])
     assert 4.4 <= off <= 4.7, "the watchdog (500 ms) stops the motors, not a stop command"
     assert records[-1]["speed_mps"] < 0.005
+
+
+def test_a_run_records_to_mcap_and_its_stages_replay_the_same(tmp_path: Path) -> None:
+    """``lanepilot sim --record``: every lockstep frame's outputs are in the file, and re-running the
+    stages on its recorded inputs gives them back (the simulator's replay reference is made this way)."""
+    from lanepilot.recording import read_messages
+
+    mcap = tmp_path / "sim.mcap"
+    code, summary, records, err = run_sim(tmp_path, "rec", "--track", str(TRACKS / "straight.toml"), "--fps", "6",
+                                          "--no-video", "--record", str(mcap), "--record-exclude", "sim_camera")
+    assert code == 0, err[-3000:]
+    counts: dict[str, int] = {}
+    for message in read_messages([mcap]):
+        counts[message.topic.name] = counts.get(message.topic.name, 0) + 1
+    assert counts["frames"] == counts["lanes"] == counts["steering"] == len(records), counts
+    assert "sim_camera" not in counts
+    replay = subprocess.run([sys.executable, "-m", "lanepilot.cli", "replay", str(mcap), "--stages",
+                             "preprocess,hough,tracking,serial", "--compare"], capture_output=True, text=True,
+                            timeout=300, check=False)
+    assert replay.returncode == 0, replay.stderr[-3000:]
+    assert replay.stderr.count("-> OK") == 4, replay.stderr[-3000:]

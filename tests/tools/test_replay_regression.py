@@ -4,7 +4,9 @@ The references in ``refs/`` were recorded from real runs (``lanepilot run --reco
 which are re-read from the same deterministic source at comparison time (``--frames-from``): the synthetic
 road, and the Udacity videos of the shared data folder (those skip when the data is absent). The Udacity
 references keep no edge maps either, so nothing derived from those frames' pixels is in the repository:
-their edges are recomputed by preprocess, and the stages from hough on are compared.
+their edges are recomputed by preprocess, and the stages from hough on are compared. The simulator's
+reference is a closed-loop run of the CI track (``lanepilot sim --record``), whose frames depend on how
+the car drove, so it keeps its edges (our own rendering) and compares from hough on.
 ``pytest --update-refs`` re-records them; a changed reference must be explained in its commit.
 """
 
@@ -29,6 +31,7 @@ from tests.pipeline import free_port
 pytestmark = pytest.mark.slow
 
 REFS = Path(__file__).resolve().parent / "refs"
+SIM_TRACK = Path(__file__).resolve().parents[1] / "sim" / "tracks" / "ci-short.toml"
 ALL_STAGES = "preprocess,hough,tracking,serial"
 
 
@@ -36,7 +39,7 @@ ALL_STAGES = "preprocess,hough,tracking,serial"
 class Reference:
     name: str
     source: str
-    """``synthetic`` or a path inside the shared lane data folder."""
+    """``synthetic``, ``sim`` (the simulator's CI track) or a path inside the shared lane data folder."""
     flags: tuple[str, ...]
     stages: str = ALL_STAGES
     """The stages compared; without recorded edges preprocess has nothing to be compared with."""
@@ -45,16 +48,21 @@ class Reference:
     def path(self) -> Path:
         return REFS / f"{self.name}.mcap"
 
-    def source_arg(self) -> str:
+    def source_arg(self) -> str | None:
+        """Where the frames are re-read from; the simulator's depend on the drive, so it has none."""
+        if self.source == "sim":
+            return None
         return self.source if self.source == "synthetic" else str(lane_data_dir() / self.source)
 
     def available(self) -> bool:
-        return self.source == "synthetic" or (lane_data_dir() / self.source).is_file()
+        return self.source in ("synthetic", "sim") or (lane_data_dir() / self.source).is_file()
 
 
 VIDEO_FLAGS = ("--camera", "dashcam", "--frames", "60", "--fps", "15", "--record-exclude", "frames,stats,edges")
 REFERENCES = (
     Reference("synthetic", "synthetic", ("--frames", "90", "--fps", "30", "--record-exclude", "frames,stats")),
+    Reference("sim_ci-short", "sim", ("--track", str(SIM_TRACK), "--fps", "6", "--no-video",
+                                      "--record-exclude", "frames,sim_camera,stats"), "hough,tracking,serial"),
     Reference("udacity_solidWhiteRight", "udacity_p1/test_videos/solidWhiteRight.mp4", VIDEO_FLAGS,
               "hough,tracking,serial"),
     Reference("udacity_solidYellowLeft", "udacity_p1/test_videos/solidYellowLeft_part00.mp4", VIDEO_FLAGS,
@@ -65,10 +73,14 @@ REFERENCES = (
 def _record_reference(ref: Reference, tmp: Path) -> None:
     """A real multi-process run recorded without frames or stats. Run from the data folder with a relative
     source, so no machine's path ends up in the file."""
-    cwd = lane_data_dir() if ref.source != "synthetic" else tmp
-    cmd = [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", "--vehicle", f"ref{uuid.uuid4().hex[:6]}",
-           "--router", f"tcp/127.0.0.1:{free_port()}", "--source", ref.source, *ref.flags,
-           "--record", str(ref.path)]
+    cwd = lane_data_dir() if ref.source not in ("synthetic", "sim") else tmp
+    if ref.source == "sim":
+        cmd = [sys.executable, "-m", "lanepilot.cli", "sim", "--out", str(tmp / "sim"), *ref.flags,
+               "--record", str(ref.path)]
+    else:
+        cmd = [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", "--vehicle", f"ref{uuid.uuid4().hex[:6]}",
+               "--router", f"tcp/127.0.0.1:{free_port()}", "--source", ref.source, *ref.flags,
+               "--record", str(ref.path)]
     env = {**os.environ, "XDG_RUNTIME_DIR": str(tmp), "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     result = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
@@ -99,7 +111,7 @@ def test_stages_reproduce_reference_recording(ref: Reference, tmp_path: Path, re
         assert by_stage[stage]["compared"] >= 10, by_stage[stage]
         assert by_stage[stage]["ok"], by_stage[stage]
     assert code == 0
-    if "preprocess" not in ref.stages:
+    if "preprocess" not in ref.stages and ref.source_arg() is not None:
         cmd = [sys.executable, "-m", "lanepilot.cli", "replay", str(ref.path), "--stages", ALL_STAGES, "--compare",
                "--frames-from", ref.source_arg()]
         refused = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
