@@ -234,6 +234,25 @@ def test_a_lane_that_reverses_faster_than_the_filter_is_followed_not_lost() -> N
         assert out.position_raw == pytest.approx(centre, abs=3.0)
 
 
+def test_a_side_predicted_too_long_gives_way_to_the_measured_one() -> None:
+    """A faint left line drifts for three frames, then vanishes; its prediction runs on with that drift.
+    After ``predicted_side_frames`` frames the measured right line and the lane width place the car."""
+    t = tracker()
+    warm_up(t, center=160.0)
+    right = road(160.0)[1]
+    for k in range(1, 4):
+        t.update(road(160.0 + 6.0 * k)[0], right)
+    outs = [t.update(None, right) for _ in range(6)]
+    limit = TrackingParams().predicted_side_frames
+    assert all(o.left_status == SideStatus.PREDICTED for o in outs)
+    drifting = [o.position_raw for o in outs[:limit]]
+    assert drifting == sorted(drifting) and drifting[-1] > drifting[0], "first the prediction, drifting on"
+    for out in outs[limit:]:
+        assert out.lane_width is not None
+        assert out.position_raw == pytest.approx(right.x_at(TOP) - out.lane_width / 2, abs=1e-6)
+    assert t.left.line is not None, "the side is still predicted and drawn, only no longer trusted"
+
+
 def test_lost_side_does_not_restart_on_inconsistent_detections() -> None:
     t = tracker()
     warm_up(t)

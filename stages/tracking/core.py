@@ -287,12 +287,18 @@ class LaneTracker:
     (no frame lag, unlike PAA's window).
 
     Gaps and start-up: while a side is only predicted, its predicted line still gives a midpoint, so
-    the smoothers see no gap. A frame with no midpoint at all (both sides lost, or one lost before any
-    lane width was seen) empties the PAA window and resets the position filter, so a value from
-    before a stop never steers after it; all three positions are None on such a frame. A side that
-    (re)starts resets them too: its old estimate was wrong, and the position filter would overshoot
-    the step that re-acquisition makes. With ``start_stopped`` the tracker starts stopped and drives
-    once both sides have been measured for ``resume_after_frames`` frames, as after a stop.
+    the smoothers see no gap; but once it has gone unmeasured for more than ``predicted_side_frames``
+    frames while the other side is measured, the measured side places the midpoint (plus or minus
+    half the recent lane width) instead. A prediction carries the velocity of the lane's last
+    measurements, and at 6 fps a few frames of it run far off in a curve, or after one false detection
+    of a faint line, while the other lane is in plain view.
+
+    A frame with no midpoint at all (both sides lost, or one lost before any lane width was seen)
+    empties the PAA window and resets the position filter, so a value from before a stop never steers
+    after it; all three positions are None on such a frame. A side that (re)starts resets them too: its
+    old estimate was wrong, and the position filter would overshoot the step that re-acquisition makes.
+    With ``start_stopped`` the tracker starts stopped and drives once both sides have been measured for
+    ``resume_after_frames`` frames, as after a stop.
     """
 
     def __init__(self, params: TrackingParams, width: int, height: int, roi_top: int) -> None:
@@ -317,6 +323,12 @@ class LaneTracker:
         top = self.roi_top
         left = self.left.line.x_at(top) if self.left.line is not None else None
         right = self.right.line.x_at(top) if self.right.line is not None else None
+        if left is not None and right is not None and self.lane_width is not None:
+            limit = self.params.predicted_side_frames
+            if self.left.misses > limit and self.right.misses == 0:
+                left = None
+            elif self.right.misses > limit and self.left.misses == 0:
+                right = None
         if left is not None and right is not None:
             return 0.5 * (left + right)
         if self.lane_width is None:

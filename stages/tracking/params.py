@@ -17,6 +17,7 @@ class TrackingParams:
     stop_after_frames: int = 8  # the paper: stops when no lane is detected for eight frames
     resume_after_frames: int = 3  # the issue: both sides measured for 3 consecutive frames
     max_predict_frames: int = 8  # the issue: predict-only for at most 8 frames
+    predicted_side_frames: int = 2  # ours: frames a predicted side still places the position beside a measured one
     start_stopped: bool = True  # ours: hold still until both lanes have been seen, like a resume
     measurement_std_px: float = 3.0  # ours: detection noise of a lane's x at the ROI top and bottom rows
     process_accel_std_px: float = 1.0  # ours: lane x acceleration per frame^2, same two rows
@@ -36,8 +37,9 @@ class TrackingParams:
                      "restart_after_rejected"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.max_predict_frames < 0:
-            raise ValueError(f"max_predict_frames must be >= 0, got {self.max_predict_frames}")
+        for name in ("max_predict_frames", "predicted_side_frames"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         for name in (
             "measurement_std_px",
             "process_accel_std_px",
