@@ -63,9 +63,9 @@ REFERENCES = (
     Reference("synthetic", "synthetic", ("--frames", "90", "--fps", "30", "--record-exclude", "frames,stats")),
     Reference("sim_ci-short", "sim", ("--track", str(SIM_TRACK), "--fps", "6", "--no-video",
                                       "--record-exclude", "frames,sim_camera,stats"), "hough,tracking,serial"),
-    Reference("udacity_solidWhiteRight", "udacity_p1/test_videos/solidWhiteRight.mp4", VIDEO_FLAGS,
+    Reference("dashcam_solidWhiteRight", "udacity_p1/test_videos/solidWhiteRight.mp4", VIDEO_FLAGS,
               "hough,tracking,serial"),
-    Reference("udacity_solidYellowLeft", "udacity_p1/test_videos/solidYellowLeft_part00.mp4", VIDEO_FLAGS,
+    Reference("dashcam_solidYellowLeft", "udacity_p1/test_videos/solidYellowLeft_part00.mp4", VIDEO_FLAGS,
               "hough,tracking,serial"),
 )
 
