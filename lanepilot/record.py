@@ -372,23 +372,18 @@ def recording_of(config: Any, out: Path, exclude: str | None = None) -> Iterator
     ``recorder`` companion before it starts the source. The serial port is recorded by its file name
     only: a pty's path is this machine's, and a recording (a committed replay reference) travels."""
     import dataclasses
-    import tempfile
 
-    from lanepilot.config import dumps_json
-    from lanepilot.runhooks import companion_process
+    from lanepilot.runhooks import companion_process, config_file
 
     port_name = Path(config.serial.port).name
     portable = dataclasses.replace(config, serial=dataclasses.replace(config.serial, port=port_name))
-    with tempfile.NamedTemporaryFile("w", prefix="lanepilot-recorder-", suffix=".json", delete=False) as f:
-        f.write(dumps_json(portable))
-    argv = ["record", str(out), "--config-json", f.name, "--connect-timeout", str(config.launcher.start_timeout_s)]
-    if exclude:
-        argv += ["--exclude", exclude]
-    try:
+    with config_file(portable) as path:
+        argv = ["record", str(out), "--config-json", str(path), "--connect-timeout",
+                str(config.launcher.start_timeout_s)]
+        if exclude:
+            argv += ["--exclude", exclude]
         with companion_process(argv, "recorder"):
             yield
-    finally:
-        Path(f.name).unlink(missing_ok=True)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

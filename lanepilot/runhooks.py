@@ -52,9 +52,16 @@ def config_timeout(args: argparse.Namespace) -> float:
 def companion_config(args: argparse.Namespace) -> Iterator[Path]:
     """The run's effective config as a JSON file, so a companion joins the same bus with the same values."""
     from lanepilot.cli import _load
+
+    with config_file(_load(args)) as path:
+        yield path
+
+
+@contextlib.contextmanager
+def config_file(config: Any) -> Iterator[Path]:
+    """``config`` as a JSON file for the length of the block (a companion's ``--config-json``)."""
     from lanepilot.config import dumps_json
 
-    config = _load(args)
     with tempfile.NamedTemporaryFile("w", prefix="lanepilot-companion-", suffix=".json", delete=False) as f:
         f.write(dumps_json(config))
     path = Path(f.name)
