@@ -25,6 +25,7 @@ from .params import PreprocessParams
 __all__ = [
     "PreprocessParams",
     "Preprocessor",
+    "centreline_pixels",
     "color_mask",
     "preprocess",
     "ridge_mask",
@@ -84,11 +85,12 @@ def _clahe(clip: float, tiles: int) -> cv2.CLAHE:
     return cv2.createCLAHE(clipLimit=clip, tileGridSize=(tiles, tiles))
 
 
-def run_centres(mask: np.ndarray, min_width: int, max_width: int) -> np.ndarray:
+def run_centres(mask: np.ndarray, min_width: int, max_width: int, *, drop_cut: bool = False) -> np.ndarray:
     """A uint8 map (255) of the centre pixel of every horizontal run of ``mask`` min..max pixels wide.
 
     Vectorised over the whole map: runs start where a padded row steps 0 -> 1 and end where it steps
-    1 -> 0; in row-major order starts and ends pair up one to one.
+    1 -> 0; in row-major order starts and ends pair up one to one. With ``drop_cut``, runs that touch
+    the map's left or right edge are left out: the frame cut them, so their centre is not the line's.
     """
     height, width = mask.shape
     padded = np.zeros((height, width + 2), np.int8)
@@ -98,9 +100,24 @@ def run_centres(mask: np.ndarray, min_width: int, max_width: int) -> np.ndarray:
     _, end_cols = np.nonzero(steps == -1)
     run = end_cols - start_cols
     keep = (run >= min_width) & (run <= max_width)
+    if drop_cut:
+        keep &= (start_cols > 0) & (end_cols < width)
     out = np.zeros((height, width), np.uint8)
     out[start_rows[keep], (start_cols[keep] + end_cols[keep] - 1) // 2] = 255
     return out
+
+
+def centreline_pixels(mask: np.ndarray, min_width: int, max_width: int) -> np.ndarray:
+    """Centres of a band's cross-sections along rows and along columns, runs cut by the frame left out.
+
+    A row crosses a steep tape in a short run and a shallow tape (a curve, or tape seen from low down)
+    in one too long to keep; a column does the opposite. Both centres of a straight band lie on its
+    centreline, so the union follows a tape at any angle. A run the frame (or the ROI's top and
+    bottom rows) cuts off has its centre off the tape's, near the frame's corners where tapes leave it.
+    """
+    across_rows = run_centres(mask, min_width, max_width, drop_cut=True)
+    across_columns = run_centres(mask.T, min_width, max_width, drop_cut=True).T
+    return np.bitwise_or(across_rows, across_columns)
 
 
 def ridge_mask(gray: np.ndarray, params: PreprocessParams) -> np.ndarray:
@@ -201,7 +218,7 @@ def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | Non
     if params.features == "color":
         colour = band if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
         mask = color_mask(colour[:, :, :3], params)
-        edges[top:] = run_centres(mask, params.line_min_width_px, params.line_max_width_px)
+        edges[top:] = centreline_pixels(mask, params.line_min_width_px, params.line_max_width_px)
     else:
         gray = _gray(band, params)
         if params.blur_kernel > 1:

@@ -30,12 +30,15 @@ class PreprocessParams:
       ``color_darker`` > 0 they must also be that much darker (L) than the floor, which drops glare.
     - ``ridge+canny``: both maps together.
 
-    Both new maps are thinned to the centres of their horizontal runs between ``line_min_width_px``
-    and ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two
-    edges, and blobs wider than a line give nothing. ``clahe_clip`` > 0 equalises contrast locally
-    first (shadows, night); ``yellow_weight`` > 0 lifts yellow paint, which is dark in plain grey.
-    ``yellow_ridge`` also runs the ridge filter on the yellow channel ``min(R, G) - B`` itself, where
-    yellow paint stands out even on pale concrete that is as bright as the paint in grey.
+    Both new maps are thinned to the centres of their runs between ``line_min_width_px`` and
+    ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two edges,
+    and blobs wider than a line give nothing. Ridge maps are thinned along rows (the filter looks
+    across columns); colour maps along rows and columns, dropping runs the frame cuts, since tape seen
+    from a low camera runs at every angle and leaves the frame at its corners. ``clahe_clip`` > 0
+    equalises contrast locally first (shadows, night); ``yellow_weight`` > 0 lifts yellow paint,
+    which is dark in plain grey. ``yellow_ridge`` also runs the ridge filter on the yellow channel
+    ``min(R, G) - B`` itself, where yellow paint stands out even on pale concrete that is as bright
+    as the paint in grey.
 
     ``dot_contrast`` > 0 (``ridge`` maps) also keeps raised pavement markers (Botts' dots): spots at
     most ``dot_max_px`` rows tall that stand out by ``dot_contrast`` from the road both across and

@@ -22,7 +22,7 @@ from lanepilot.evaluation.runner import camera_for, run_sources
 ACHIEVED = {
     "tusimple": ((10, 10), (10, 10)),
     "culane": ((49, 57), (49, 57)),
-    "tape": ((18, 18), (29, 31)),
+    "tape": ((18, 18), (30, 31)),
 }
 # The paper's pipeline as it is (preset and camera "paper"), measured for the record: it must not
 # improve by accident either, since the paper preset is the paper's.

@@ -14,7 +14,14 @@ import pytest
 
 from lanepilot.config import load_config
 from lanepilot.stages.hough.core import HoughParams, detect_lanes, lanes_from_segments
-from lanepilot.stages.preprocess.core import PreprocessParams, color_mask, preprocess, ridge_mask, run_centres
+from lanepilot.stages.preprocess.core import (
+    PreprocessParams,
+    centreline_pixels,
+    color_mask,
+    preprocess,
+    ridge_mask,
+    run_centres,
+)
 
 W, H = 320, 240
 
@@ -44,6 +51,36 @@ def test_run_centres_keeps_runs_in_the_width_range() -> None:
     mask[2, 18:20] = True  # width 2 at the edge: centre 18
     out = run_centres(mask, 2, 6)
     assert np.argwhere(out).tolist() == [[0, 3], [2, 18]]
+
+
+def test_run_centres_can_drop_runs_the_frame_cuts() -> None:
+    mask = np.zeros((2, 20), bool)
+    mask[0, 0:4] = True  # cut by the left edge
+    mask[1, 8:11] = True
+    assert np.argwhere(run_centres(mask, 2, 6, drop_cut=True)).tolist() == [[1, 9]]
+
+
+def _band(slope: float, intercept: float, thickness: float) -> np.ndarray:
+    """A straight tape ``y = slope * x + intercept`` of a vertical ``thickness`` on a 120x160 mask."""
+    ys, xs = np.mgrid[0:120, 0:160]
+    return np.abs(ys - (slope * xs + intercept)) <= thickness / 2
+
+
+def test_centreline_follows_a_shallow_tape_that_rows_cannot_cut() -> None:
+    mask = _band(0.2, 60.0, 12.0)  # 11 degrees: each row's run is about 60 px, far too wide
+    assert not run_centres(mask, 1, 40, drop_cut=True).any()
+    ys, xs = np.nonzero(centreline_pixels(mask, 1, 40))
+    assert xs.size > 100
+    assert np.abs(ys - (0.2 * xs + 60.0)).max() <= 1.0
+
+
+def test_centreline_near_the_frame_edge_is_not_pulled_inwards() -> None:
+    # A steep tape leaving through the left edge: rows at its exit are cut short and left out, so
+    # the centres stay on the centreline instead of on the middle of the visible part.
+    mask = _band(-2.0, 100.0, 30.0)
+    ys, xs = np.nonzero(centreline_pixels(mask, 1, 40))
+    assert xs.size > 40
+    assert np.abs(ys - (-2.0 * xs + 100.0)).max() <= 1.5
 
 
 def test_ridge_finds_lines_not_steps() -> None:
