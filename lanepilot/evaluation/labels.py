@@ -6,6 +6,11 @@ rows from them the way the README describes (the lanes nearest the image centre 
 interpolated, or extrapolated linearly where a label stops short), so a frame scores the same whichever
 file it came from. ``discover`` reads a folder and keeps one label per image: ``ego_lanes.jsonl`` for the
 frames it lists, else the raw format.
+
+The project also labels frames of its own (``held_out_labels.jsonl`` here, in the ego_lanes format,
+image paths relative to the data folder): frames no setting was tuned on, from another camera on
+other days, so a detector fitted to the dev frames shows it. They join a folder's labels whenever
+their images are below it.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import numpy as np
 
 __all__ = [
     "EGO_FILE",
+    "HELD_OUT_FILE",
     "FrameLabel",
     "RowLabel",
     "TUSIMPLE_NATIVE_SIZE",
@@ -39,13 +45,20 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 EGO_FILE = "ego_lanes.jsonl"
+HELD_OUT_FILE = Path(__file__).with_name("held_out_labels.jsonl")
 # TuSimple's own frames are 1280x720; a label file whose rows reach past an image's height was written
 # for that size (the official labels beside a downscaled copy) and is scaled to the image.
 TUSIMPLE_NATIVE_SIZE = (1280, 720)
 # Scoring rows, as fractions of the height (the README's y = int(0.9*H) and int(0.75*H)).
 ROW_FRACTIONS = (0.9, 0.75)
 # Folder-name fragments that name a source, and the source each names; first match wins.
-SOURCE_NAMES = (("tusimple", "tusimple"), ("culane", "culane"), ("deeppicar", "tape"), ("tape", "tape"))
+SOURCE_NAMES = (
+    ("tusimple", "tusimple"),
+    ("culane", "culane"),
+    ("deeppicar", "tape"),
+    ("tape", "tape"),
+    ("udacity_advanced", "held-out-dashcam"),
+)
 # At least two label points are needed to extrapolate; a few of the nearest give a steadier slope.
 _EXTRAPOLATION_POINTS = 5
 
@@ -161,9 +174,9 @@ def ego_rows(lanes: Sequence[np.ndarray], width: int, height: int) -> tuple[RowL
     return tuple(out)
 
 
-def load_ego_lanes(path: Path) -> list[FrameLabel]:
-    """Every frame ``ego_lanes.jsonl`` lists; image paths are relative to the file's folder."""
-    root = path.parent
+def load_ego_lanes(path: Path, root: Path | None = None) -> list[FrameLabel]:
+    """Every frame an ego_lanes file lists; image paths are relative to ``root`` (the file's folder)."""
+    root = path.parent if root is None else root
     frames = []
     with path.open(encoding="utf-8") as f:
         for number, line in enumerate(f, 1):
@@ -308,6 +321,9 @@ def discover(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> l
     ego = root / EGO_FILE
     if ego.is_file():
         for frame in load_ego_lanes(ego):
+            chosen.setdefault(frame.key, frame)
+    for frame in load_ego_lanes(HELD_OUT_FILE, root):
+        if frame.image.is_file():
             chosen.setdefault(frame.key, frame)
     raw: list[FrameLabel] = []
     for path in _files(root, ".json"):

@@ -28,7 +28,7 @@ __all__ = ["CAMERA_FOR_SOURCE", "FrameResult", "Progress", "SourceRun", "camera_
 log = logging.getLogger(__name__)
 
 # The camera profile of each known source; anything else runs with the paper's.
-CAMERA_FOR_SOURCE = {"tusimple": "tusimple", "culane": "culane", "tape": "tape"}
+CAMERA_FOR_SOURCE = {"tusimple": "tusimple", "culane": "culane", "tape": "tape", "held-out-dashcam": "dashcam"}
 TRACKED_SUFFIX = "+tracking"
 
 

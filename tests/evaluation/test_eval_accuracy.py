@@ -23,10 +23,11 @@ ACHIEVED = {
     "tusimple": ((10, 10), (10, 10)),
     "culane": ((49, 57), (49, 57)),
     "tape": ((18, 18), (30, 31)),
+    "held-out-dashcam": ((7, 8), (7, 8)),  # labelled by the project, never tuned on
 }
 # The paper's pipeline as it is (preset and camera "paper"), measured for the record: it must not
 # improve by accident either, since the paper preset is the paper's.
-PAPER_BOTH = {"tusimple": (0, 10), "culane": (0, 57), "tape": (0, 18)}
+PAPER_BOTH = {"tusimple": (0, 10), "culane": (0, 57), "tape": (0, 18), "held-out-dashcam": (2, 8)}
 
 
 def _data_dir() -> Path:

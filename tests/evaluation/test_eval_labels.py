@@ -10,6 +10,7 @@ import pytest
 from lanepilot.evaluation.labelled import image_size
 from lanepilot.evaluation.labels import (
     EGO_FILE,
+    HELD_OUT_FILE,
     discover,
     ego_rows,
     group_by_source,
@@ -88,9 +89,23 @@ def test_culane_loader_matches_ego_lanes(lane_data: Path) -> None:
 
 def test_discover_keeps_one_label_per_frame(lane_data: Path) -> None:
     frames = discover(lane_data, image_size)
-    assert len(frames) == 101
-    assert len({f.key for f in frames}) == 101
+    assert len(frames) == 101 + 8  # the shared labels and the project's held-out ones
+    assert len({f.key for f in frames}) == 109
     assert {f.label_format for f in frames} == {"ego_lanes"}
+    assert sum(f.source == "held-out-dashcam" for f in frames) == 8
+
+
+def test_held_out_labels_match_their_images(lane_data: Path) -> None:
+    # Each record's size is its image's, both ego lanes at both rows, and the centre is their midpoint.
+    frames = load_ego_lanes(HELD_OUT_FILE, lane_data)
+    assert len(frames) == 8
+    for frame in frames:
+        assert image_size(frame.image) == (frame.width, frame.height)
+        assert frame.both_labelled
+        for row in frame.rows:
+            assert row.x_left is not None and row.x_right is not None
+            assert 0 < row.x_left < frame.width / 2 < row.x_right < frame.width
+            assert row.lane_center_x == pytest.approx(0.5 * (row.x_left + row.x_right), abs=0.06)
 
 
 def test_discover_without_ego_file_prefers_labels_in_image_coordinates(lane_data: Path, tmp_path: Path) -> None:
@@ -105,6 +120,7 @@ def test_source_names() -> None:
     assert source_of("tusimple_sergey512/clips/a/20.jpg") == "tusimple"
     assert source_of("culane_sgadgil/x.jpg") == "culane"
     assert source_of("deeppicar/frames/video01_000_085.png") == "tape"
+    assert source_of("udacity_advanced/test_images/test1.jpg") == "held-out-dashcam"
     assert source_of("mytrack/0001.png") == "mytrack"
 
 
