@@ -69,6 +69,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pipe = p.add_argument_group("pipeline")
     pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
     pipe.add_argument("--preset", help="algorithm values (default paper)")
+    pipe.add_argument("--camera", help="camera profile (default paper; smallcar is this camera's for --preset robust)")
     pipe.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
     pipe.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config key")
     pipe.add_argument("--router", metavar="ENDPOINT", help="Zenoh router endpoint (default: a free loopback port)")
@@ -90,7 +91,7 @@ def _base_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     for text in args.set:
         section, key, value = parse_override(text)
         flags.setdefault(section, {})[key] = value
-    return load_config(args.config, preset=args.preset, overrides=flags)
+    return load_config(args.config, preset=args.preset, camera=args.camera, overrides=flags)
 
 
 def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]

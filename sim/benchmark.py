@@ -45,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set-at", action="append", default=[], nargs=2, metavar=("FPS", "SECTION.KEY=VALUE"),
                         help="override for the runs at one frame rate (repeatable)")
     parser.add_argument("--laps", type=int, help="override the loops' laps (quick checks)")
+    parser.add_argument("--preset", help="algorithm values (default paper)")
+    parser.add_argument("--camera", help="camera profile (default paper)")
     args = parser.parse_args(argv)
     setup_logging("bench")
     os.environ["LANEPILOT_LOG"] = "WARNING"
@@ -54,21 +56,23 @@ def main(argv: list[str] | None = None) -> int:
     blocks = []
     for text in args.configurations:
         cond = Condition.parse(text)
-        base = config_for(layers, cond)
+        base = config_for(layers, cond, args.preset, args.camera)
         options = SimOptions(fps=cond.fps, latency_frames=cond.latency, laps=args.laps, video=False)
         label = f"{cond.fps:g}fps-{cond.smoothing}" + (f"-lat{cond.latency}" if cond.latency else "")
         runs = run_all(tracks, options, base, args.out / label)
         results[str(cond)] = runs
         blocks.append(table(runs, f"{cond}"))
         (args.out / "benchmark.json").write_text(
-            json.dumps({"set": args.set, "set_at": args.set_at, "results": results}, indent=1) + "\n")
+            json.dumps({"preset": args.preset, "camera": args.camera, "set": args.set, "set_at": args.set_at,
+                        "results": results}, indent=1) + "\n")
         if any(r["end"] == "interrupted" for r in runs):
             return 130
     lines = ["| configuration | completed | departures | max offset cm | mean offset cm | distance m | frames |",
              "|---|---|---|---|---|---|---|"]
     lines += [summary_row(c, runs) for c, runs in results.items()]
     at = [f"at {fps} fps {kv}" for fps, kv in args.set_at]
-    text = ("overrides: " + (", ".join([*args.set, *at]) or "none") + "\n\n" + "\n".join(lines) + "\n\n"
+    text = (f"preset {args.preset or 'paper'}, camera {args.camera or 'paper'}; overrides: "
+            + (", ".join([*args.set, *at]) or "none") + "\n\n" + "\n".join(lines) + "\n\n"
             + "\n".join(f"```\n{b}```" for b in blocks))
     (args.out / "benchmark.md").write_text(text)
     log.info("benchmark table in %s", args.out / "benchmark.md")

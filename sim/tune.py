@@ -56,13 +56,14 @@ def overrides_by_rate(sets: list[str], sets_at: list[list[str]]) -> dict[float |
     return layers
 
 
-def config_for(layers: dict[float | None, dict[str, dict[str, Any]]], cond: Condition):  # type: ignore[no-untyped-def]
-    """The pipeline config of one condition: defaults, ``--set``, then ``--set-at`` for its rate."""
+def config_for(layers: dict[float | None, dict[str, dict[str, Any]]], cond: Condition,  # type: ignore[no-untyped-def]
+               preset: str | None = None, camera: str | None = None):
+    """The pipeline config of one condition: preset and camera, ``--set``, then ``--set-at`` for its rate."""
     merged: dict[str, dict[str, Any]] = {k: dict(v) for k, v in layers[None].items()}
     for section, values in layers.get(cond.fps, {}).items():
         merged.setdefault(section, {}).update(values)
     merged.setdefault("tracking", {})["smoothing"] = cond.smoothing
-    return load_config(overrides=merged)
+    return load_config(preset=preset, camera=camera, overrides=merged)
 
 
 def score(runs: list[dict[str, Any]]) -> tuple[int, float, float]:
