@@ -48,6 +48,7 @@ def derive(config: Configuration, runs: Runs, reference: Runs) -> dict[str, Any]
         "latency_p99_excess_ms": paced.latency.p99_ms - ref.latency.p99_ms,
         "cpu_ratio": _ratio(paced.cpu_ms_per_frame, ref.cpu_ms_per_frame),
         "pss_total_mb": paced.pss_total_mb,
+        "footprint_mb": paced.footprint_mb,
         "first_command_s": startup(runs)["first_command_s"],
         "drops_30fps": paced.drops,
         "drops_90fps_fraction": runs[PACED_90].drop_fraction,

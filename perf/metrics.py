@@ -63,6 +63,8 @@ class RunMetrics:
     live_s: float | None
     steady_frames: int = 0
     notes: list[str] = field(default_factory=list)
+    footprint_mb: float | None = None
+    """Distinct resident pages of the pipeline's processes (root only; see ``procfs``)."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -138,4 +140,5 @@ def measure(result: RunResult) -> RunMetrics:
         first_wire_s=(result.first_wire_ns - start) / 1e9 if result.first_wire_ns else None,
         live_s=(result.live_ns - start) / 1e9 if result.live_ns else None,
         steady_frames=len(steady), notes=notes,
+        footprint_mb=None if (fp := result.samples.footprint_in(first, last, in_process)) is None else fp / 1024,
     )

@@ -5,15 +5,29 @@ stime: those tick at 100 Hz, and a stage at 30 fps uses a few tens of ticks a se
 per-frame figure. Memory is ``smaps_rollup``: PSS splits shared pages (libraries, Zenoh's shared-memory
 pool) between the processes mapping them, so the PSS of all processes adds up to what they really
 cost; RSS counts shared pages in every process.
+
+PSS also shares pages out to processes that are not the pipeline's: any other Python with numpy and
+OpenCV loaded from the same files (a test run, a second pipeline) takes its part of them, so the same
+pipeline measures 25-30 MB less PSS on a busy machine than on an idle one. The footprint is the figure
+that does not move: the number of distinct physical pages resident in the pipeline's processes, from
+``/proc/PID/pagemap``, so a page shared by two stages counts once and one shared with an outsider
+counts in full. Page frame numbers need root; without it there is no footprint.
 """
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 PROC = Path("/proc")
 LAUNCHER = "launcher"
+PAGE = os.sysconf("SC_PAGE_SIZE")
+_PRESENT = np.uint64(1 << 63)
+_PFN_MASK = np.uint64((1 << 55) - 1)
 
 
 @dataclass(frozen=True)
@@ -90,3 +104,53 @@ def memory(pid: int) -> Memory | None:
     if "Pss" not in values or "Rss" not in values:
         return None
     return Memory(pss_kb=values["Pss"], rss_kb=values["Rss"])
+
+
+def _resident_ranges(pid: int) -> list[tuple[int, int]]:
+    """(start, end) addresses of the mappings of ``pid`` that have pages resident (Rss > 0)."""
+    ranges: list[tuple[int, int]] = []
+    current: tuple[int, int] | None = None
+    with (PROC / str(pid) / "smaps").open() as smaps:
+        for line in smaps:
+            head = line.split(" ", 1)[0]
+            if "-" in head and not head.endswith(":"):
+                start, end = head.split("-")
+                current = (int(start, 16), int(end, 16))
+            elif head == "Rss:" and current is not None and int(line.split()[1]) > 0:
+                ranges.append(current)
+    return ranges
+
+
+def resident_frames(pid: int) -> np.ndarray | None:
+    """Physical page frame numbers resident in ``pid``; None if gone or not readable (needs root)."""
+    chunks = []
+    try:
+        ranges = _resident_ranges(pid)
+        fd = os.open(PROC / str(pid) / "pagemap", os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        for start, end in ranges:
+            entries = np.frombuffer(os.pread(fd, (end - start) // PAGE * 8, start // PAGE * 8), np.uint64)
+            chunks.append(entries[(entries & _PRESENT) != 0] & _PFN_MASK)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+    frames = np.concatenate(chunks) if chunks else np.zeros(0, np.uint64)
+    if frames.size and not frames.any():
+        return None  # not root: the kernel hides the frame numbers as zeros
+    return frames
+
+
+def footprint_kb(pids: Iterable[int]) -> int | None:
+    """Distinct resident pages of all ``pids`` together, in kB; None when any cannot be read."""
+    frames = []
+    for pid in pids:
+        found = resident_frames(pid)
+        if found is None:
+            return None
+        frames.append(found)
+    if not frames:
+        return None
+    return int(np.unique(np.concatenate(frames)).size) * PAGE // 1024

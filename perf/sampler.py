@@ -3,21 +3,26 @@
 CPU per frame is then the CPU used between two samples inside the steady part of the run, divided by
 the frames decided between them; memory is each process's last reading inside that part (late in the
 run, so every buffer and cache is at its working size, and before any process starts to shut down).
-A process is also read as soon as it is first seen, so even a short-lived one has a reading.
+A process is also read as soon as it is first seen, so even a short-lived one has a reading. The
+footprint (distinct resident pages of all the processes, see ``procfs``) costs about 25 ms a process,
+so it is read every two seconds only, and only as root; a reading counts only once every process
+the run has is in it (board A starts after board B is live).
 """
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass, field
 
-from lanepilot.perf.procfs import LAUNCHER, Memory, cpu_seconds, memory, pipeline_processes
+from lanepilot.perf.procfs import LAUNCHER, Memory, cpu_seconds, footprint_kb, memory, pipeline_processes
 
 CPU_PERIOD_S = 0.25
 """Reading every thread's schedstat of a dozen processes costs the suite CPU on the cores it measures;
 four times a second is plenty, since frames are counted between the exact sample times."""
 MEMORY_EVERY = 2
+FOOTPRINT_EVERY = 8
 
 
 @dataclass
@@ -32,6 +37,18 @@ class Samples:
     memory: dict[str, list[tuple[int, Memory]]] = field(default_factory=dict)
     """Process -> (time, reading), oldest first."""
     pids: dict[str, int] = field(default_factory=dict)
+    footprint: list[tuple[int, frozenset[str], int, int | None]] = field(default_factory=list)
+    """(time, processes read, kB of all of them, kB without the launchers), oldest first."""
+
+    def footprint_in(self, start_ns: int, end_ns: int, in_process: bool) -> int | None:
+        """The latest footprint read in the steady part (between the two times) that read every process
+        with a memory reading by its end; the launchers count only when they are the pipeline."""
+        present = set(self.memory_at(end_ns))
+        before = [(everything, stages) for t, keys, everything, stages in self.footprint
+                  if start_ns <= t <= end_ns and keys >= present]
+        if not before:
+            return None
+        return before[-1][0] if in_process else before[-1][1]
 
     def memory_at(self, t_ns: int) -> dict[str, Memory]:
         """Each process's latest reading taken no later than ``t_ns``."""
@@ -57,6 +74,7 @@ class Sampler:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._thread = threading.Thread(target=self._loop, name="sampler", daemon=True)
+        self._root = os.geteuid() == 0
 
     def watch(self, board: str, launcher_pid: int) -> None:
         with self._lock:
@@ -84,7 +102,16 @@ class Sampler:
             for key, pid in processes.items():
                 if (tick % MEMORY_EVERY == 0 or key not in self.samples.memory) and (m := memory(pid)) is not None:
                     self.samples.memory.setdefault(key, []).append((now, m))
+            if tick % FOOTPRINT_EVERY == FOOTPRINT_EVERY - 1 and self._root:
+                self._read_footprint(now, processes)
             tick += 1
+
+    def _read_footprint(self, now: int, processes: dict[str, int]) -> None:
+        everything = footprint_kb(processes.values())
+        if everything is None:
+            return
+        stages = footprint_kb(pid for key, pid in processes.items() if not key.startswith(LAUNCHER))
+        self.samples.footprint.append((now, frozenset(processes), everything, stages))
 
     def close(self) -> Samples:
         self._stop.set()

@@ -55,6 +55,8 @@ def _check_sane(data: dict[str, Any], expected: set[str]) -> None:
             processes = _pipeline_processes(config)
             assert processes <= set(m["pss_mb"]), where
             assert all(m["pss_mb"][p] > 0 for p in processes), where
+            if m["footprint_mb"] is not None:  # pages counted once: at least their PSS, at most their RSS
+                assert m["pss_total_mb"] - 1 <= m["footprint_mb"] <= m["rss_total_mb"] + 1, where
         assert by_pacing["30fps"]["cpu_ms_per_frame"] > 0, config
         if config != "in-process":
             assert set(by_pacing["30fps"]["bytes_per_msg"]) >= {"frames", "edges", "lanes", "steering"}, config
