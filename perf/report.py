@@ -39,7 +39,8 @@ ROWS: list[tuple[str, Cell]] = [
     ("  x in-process", lambda r, d, s: _num(d.get("cpu_ratio"), ".2f")),
     ("PSS total (MB)", lambda r, d, s: _num(r[PACED_30].pss_total_mb if PACED_30 in r else None, ".0f")),
     ("RSS total (MB)", lambda r, d, s: _num(r[PACED_30].rss_total_mb if PACED_30 in r else None, ".0f")),
-    ("footprint, pages counted once (MB)", lambda r, d, s: _num(d.get("footprint_mb"), ".0f")),
+    ("footprint, pages counted once (MB)", lambda r, d, s: _num(r[PACED_30].footprint_mb if PACED_30 in r else None,
+                                                                ".0f")),
     ("first command (s)", lambda r, d, s: _num(s.get("first_command_s"), ".2f")),
     ("all stages live (s)", lambda r, d, s: _num(s.get("live_s"), ".2f")),
     ("drops 30 fps / 90 fps", lambda r, d, s: "-" if PACED_30 not in r or PACED_90 not in r
