@@ -4,7 +4,8 @@ The paper's chain turns every frame to gray as its first step, so a BGR frame on
 bytes in three that nothing reads. Converting in the capture process instead moves the same
 ``cvtColor`` from one stage to the other (identical edges) and cuts the frame from 230 KB to 77 KB,
 which Zenoh's shared memory path moves for less: measured on two cores at 30 fps (perf/README.md).
-Colour is kept when a preprocess option reads it (the ``color`` features, the yellow lift), or when
+Colour is kept when a preprocess option reads it (the ``color`` features, the yellow lift, ridges of
+the yellow channel), or when
 ``[bus] gray_frames = false`` asks for it (a viewer that wants colour).
 """
 
@@ -18,7 +19,8 @@ from lanepilot.stages.preprocess.params import PreprocessParams
 
 def colour_needed(params: PreprocessParams) -> bool:
     """True when a preprocess option reads more than luma."""
-    return params.features == "color" or params.yellow_weight > 0
+    yellow_ridges = params.yellow_ridge and params.features in ("ridge", "ridge+canny")
+    return params.features == "color" or params.yellow_weight > 0 or yellow_ridges
 
 
 def gray_on_bus(config: AppConfig) -> bool:
