@@ -304,13 +304,17 @@ class SimShell:
                 k += 1
                 self._log_progress(k)
             self.pty.write(w.firmware.output())
+            # Oldest first, and none before an older one: the records (and the video) stay in frame
+            # order even when a lost decision holds its frame back for its full second.
             for frame_id in sorted(waiting):
                 record, image, sent_at = waiting[frame_id]
-                if bus.wait_decision(frame_id, 0.0) or time.monotonic() - sent_at > 1.0:
-                    if not bus.wait_decision(frame_id, 0.0):
-                        self.outcome.lost_decisions += 1
-                    self._finish_frame(record, bus, frame_id, image)
-                    del waiting[frame_id]
+                decided = bus.wait_decision(frame_id, 0.0)
+                if not decided and time.monotonic() - sent_at <= 1.0:
+                    break
+                if not decided:
+                    self.outcome.lost_decisions += 1
+                self._finish_frame(record, bus, frame_id, image)
+                del waiting[frame_id]
             time.sleep(max(0.0, 0.001 - math.fmod(time.monotonic() - start, 0.001)))
         for frame_id in sorted(waiting):
             record, image, _ = waiting[frame_id]

@@ -115,3 +115,17 @@ def test_a_run_records_to_mcap_and_its_stages_replay_the_same(tmp_path: Path) ->
                             timeout=300, check=False)
     assert replay.returncode == 0, replay.stderr[-3000:]
     assert replay.stderr.count("-> OK") == 4, replay.stderr[-3000:]
+
+
+def test_the_real_time_clock_drives_a_straight(tmp_path: Path) -> None:
+    """``--clock realtime``: the camera renders on the wall clock and the pipeline runs free. Nothing
+    here is timed: the simulated clock follows the wall clock, so it can never run ahead of it, and
+    frames are rendered on that clock at the camera's rate."""
+    code, summary, records, err = run_sim(tmp_path, "realtime", "--track", str(TRACKS / "straight.toml"),
+                                          "--no-video", "--clock", "realtime", "--fps", "10")
+    assert code == 0, err[-3000:]
+    assert summary["clock"] == "realtime" and summary["completed"] and summary["departures"] == 0, summary
+    assert summary["sim_time_s"] <= summary["wall_s"] + 0.1
+    assert abs(summary["frames"] - 10 * summary["sim_time_s"]) <= 2, summary
+    assert summary["both_lanes_measured_frames"] >= 0.5 * summary["frames"], summary
+    assert [r["frame"] for r in records] == list(range(1, len(records) + 1)), "records in frame order"
