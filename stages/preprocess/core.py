@@ -145,8 +145,7 @@ def elongated_pieces(mask: np.ndarray, min_elongation: float) -> np.ndarray:
 
     A piece's axes come from its pixels' second moments (the eigenvalues of their covariance), all
     pieces at once by ``bincount`` over the labels; a one-pixel-wide line still has a short axis of
-    half a pixel, so the ratio stays finite. Pieces touching the left, right or bottom edge stay:
-    the frame cut them, so their shape says nothing.
+    half a pixel, so the ratio stays finite.
     """
     count, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
     if count <= 1:
@@ -162,9 +161,6 @@ def elongated_pieces(mask: np.ndarray, min_elongation: float) -> np.ndarray:
     spread = np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
     long_axis, short_axis = half_trace + spread, np.maximum(half_trace - spread, 0.25)
     keep = np.sqrt(long_axis / short_axis) >= min_elongation
-    # A piece the frame cuts (a tape leaving through the side, or under the car) may look short.
-    edge = np.concatenate([labels[:, 0], labels[:, -1], labels[-1]])
-    keep[np.unique(edge)] = True
     keep[0] = False
     return keep[labels]
 

@@ -96,9 +96,6 @@ def test_round_blobs_go_and_lines_stay() -> None:
     assert not kept[20:40, 95:125].any(), "so is the oval"
     assert kept.sum() == (mask.astype(bool) & kept).sum()
     assert not elongated_pieces(np.zeros((5, 5), bool), 2.0).any()
-    cut = np.zeros((120, 160), np.uint8)
-    cv2.circle(cut, (4, 60), 9, 1, -1)  # a tape's end the frame cuts off: its shape says nothing
-    assert elongated_pieces(cut.astype(bool), 2.0)[60, 4]
 
 
 def test_elongation_filter_drops_a_floor_reflection_only_when_asked() -> None:
