@@ -42,9 +42,9 @@ class PreprocessParams:
 
     ``line_min_elongation`` > 0 (``ridge`` maps) keeps only the connected pieces of the ridge map whose
     long axis (from their second moments) is at least that many times their short one: tape is a
-    line, while a light's reflection in a glossy floor is a round blob, up to about
-    ``line_max_width_px`` across (a bigger one leaves a vertical streak, since the ridge filter looks
-    across the row only). Off for roads, whose raised markers are round too.
+    line, while a light's reflection in a glossy floor is a round blob, which the ridge filter, looking
+    across the row only, passes as a short vertical line. Off for roads, whose raised markers are
+    round too.
 
     ``dot_contrast`` > 0 (``ridge`` maps) also keeps raised pavement markers (Botts' dots): spots at
     most ``dot_max_px`` rows tall that stand out by ``dot_contrast`` from the road both across and

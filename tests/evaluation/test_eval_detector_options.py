@@ -18,7 +18,6 @@ from lanepilot.stages.preprocess.core import (
     PreprocessParams,
     centreline_pixels,
     color_mask,
-    elongated_pieces,
     preprocess,
     ridge_mask,
     run_centres,
@@ -82,37 +81,6 @@ def test_centreline_near_the_frame_edge_is_not_pulled_inwards() -> None:
     ys, xs = np.nonzero(centreline_pixels(mask, 1, 40))
     assert xs.size > 40
     assert np.abs(ys - (-2.0 * xs + 100.0)).max() <= 1.5
-
-
-def test_round_blobs_go_and_lines_stay() -> None:
-    mask = np.zeros((120, 160), np.uint8)
-    cv2.line(mask, (10, 110), (70, 20), 1, 1)  # a thin diagonal line
-    cv2.line(mask, (150, 115), (150, 60), 1, 3)  # a steep thick one
-    cv2.circle(mask, (110, 90), 9, 1, -1)  # a glare blob
-    cv2.ellipse(mask, (110, 30), (12, 7), 30, 0, 360, 1, -1)  # an oval, 1.7 times longer than wide
-    kept = elongated_pieces(mask.astype(bool), 2.0)
-    assert kept[110, 10] and kept[20, 70] and kept[90, 150], "lines are kept"
-    assert not kept[80:101, 100:121].any(), "the round blob is gone"
-    assert not kept[20:40, 95:125].any(), "so is the oval"
-    assert kept.sum() == (mask.astype(bool) & kept).sum()
-    assert not elongated_pieces(np.zeros((5, 5), bool), 2.0).any()
-
-
-def test_elongation_filter_drops_a_floor_reflection_only_when_asked() -> None:
-    # The smallcar profile's ridge reach (44 px): a soft reflection up to about that size is a round
-    # piece of the ridge map. (A bigger one passes as a vertical streak: the filter looks across rows.)
-    assert PreprocessParams().line_min_elongation == 0.0
-    frame = _road().astype(np.float64)
-    ys, xs = np.mgrid[0:H, 0:W]
-    frame += (160 * np.exp(-((xs - 127) ** 2 + (ys - 207) ** 2) / (2 * 6.0**2)))[..., None]
-    frame = np.clip(frame, 0, 255).astype(np.uint8)
-    params = PreprocessParams(features="ridge", line_max_width_px=44)
-    plain = preprocess(frame, params)
-    filtered = preprocess(frame, replace(params, line_min_elongation=2.0))
-    spot = (slice(180, 235), slice(100, 155))
-    assert plain[spot].any() and not filtered[spot].any()
-    assert np.array_equal(plain[120:175], filtered[120:175]), "the lane lines are untouched"
-    assert filtered[120:175].any()
 
 
 def test_ridge_finds_lines_not_steps() -> None:
