@@ -27,7 +27,6 @@ __all__ = [
     "Preprocessor",
     "centreline_pixels",
     "color_mask",
-    "elongated_pieces",
     "preprocess",
     "ridge_mask",
     "roi_mask",
@@ -140,31 +139,6 @@ def ridge_mask(gray: np.ndarray, params: PreprocessParams) -> np.ndarray:
     return line
 
 
-def elongated_pieces(mask: np.ndarray, min_elongation: float) -> np.ndarray:
-    """``mask`` without its connected pieces that are not ``min_elongation`` times longer than wide.
-
-    A piece's axes come from its pixels' second moments (the eigenvalues of their covariance), all
-    pieces at once by ``bincount`` over the labels; a one-pixel-wide line still has a short axis of
-    half a pixel, so the ratio stays finite.
-    """
-    count, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
-    if count <= 1:
-        return mask
-    ys, xs = np.nonzero(labels)
-    piece = labels[ys, xs]
-    n = np.maximum(np.bincount(piece, minlength=count), 1).astype(np.float64)
-    dx = xs - (np.bincount(piece, xs, count) / n)[piece]
-    dy = ys - (np.bincount(piece, ys, count) / n)[piece]
-    sxx, syy = np.bincount(piece, dx * dx, count) / n, np.bincount(piece, dy * dy, count) / n
-    sxy = np.bincount(piece, dx * dy, count) / n
-    half_trace, det = 0.5 * (sxx + syy), sxx * syy - sxy * sxy
-    spread = np.sqrt(np.maximum(half_trace * half_trace - det, 0.0))
-    long_axis, short_axis = half_trace + spread, np.maximum(half_trace - spread, 0.25)
-    keep = np.sqrt(long_axis / short_axis) >= min_elongation
-    keep[0] = False
-    return keep[labels]
-
-
 def _rise(g: np.ndarray, d: int, axis: int) -> tuple[np.ndarray, np.ndarray]:
     """How far each pixel stands above both its neighbours ``d`` away along ``axis``, and the brighter one."""
     pad = ((0, 0), (d, d)) if axis == 1 else ((d, d), (0, 0))
@@ -252,8 +226,6 @@ def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | Non
         ridges = ridge_mask(gray, params)
         if params.yellow_ridge and band.ndim == 3:
             ridges |= _yellow_ridges(band, params)
-        if params.line_min_elongation > 0:
-            ridges = elongated_pieces(ridges, params.line_min_elongation)
         lines = run_centres(ridges, params.line_min_width_px, params.line_max_width_px)
         if params.features == "ridge+canny":
             cv2.bitwise_or(lines, cv2.Canny(gray, params.canny_low, params.canny_high), dst=lines)

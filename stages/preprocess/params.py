@@ -40,12 +40,6 @@ class PreprocessParams:
     ``min(R, G) - B`` itself, where yellow paint stands out even on pale concrete that is as bright
     as the paint in grey.
 
-    ``line_min_elongation`` > 0 (``ridge`` maps) keeps only the connected pieces of the ridge map whose
-    long axis (from their second moments) is at least that many times their short one: tape is a
-    line, while a light's reflection in a glossy floor is a round blob, which the ridge filter, looking
-    across the row only, passes as a short vertical line. Off for roads, whose raised markers are
-    round too.
-
     ``dot_contrast`` > 0 (``ridge`` maps) also keeps raised pavement markers (Botts' dots): spots at
     most ``dot_max_px`` rows tall that stand out by ``dot_contrast`` from the road both across and
     along the row. A spot has to pass twice, so it may be fainter than a painted line; a step or a
@@ -74,7 +68,6 @@ class PreprocessParams:
     yellow_ridge: bool = False  # ours, off: also find ridges in the yellow channel min(R, G) - B itself
     dot_contrast: float = 0.0  # ours, off: ridge contrast a raised pavement marker needs, seen both ways
     dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
-    line_min_elongation: float = 0.0  # ours, off: ridge pieces must be this many times longer than wide
 
     def __post_init__(self) -> None:
         if self.blur_kernel < 0 or (self.blur_kernel > 1 and self.blur_kernel % 2 == 0):
@@ -108,8 +101,6 @@ class PreprocessParams:
             raise ValueError("ridge_min_delta must be in [0, 255] and ridge_contrast >= 0")
         if self.color_min_distance < 0 or self.color_darker < 0:
             raise ValueError("color_min_distance and color_darker must be >= 0")
-        if self.line_min_elongation < 0:
-            raise ValueError(f"line_min_elongation must be >= 0, got {self.line_min_elongation}")
         if self.dot_contrast < 0 or self.dot_max_px < 1:
             raise ValueError(f"need dot_contrast >= 0 and dot_max_px >= 1, got {self.dot_contrast}, {self.dot_max_px}")
         if not 1 <= self.line_min_width_px <= self.line_max_width_px:
