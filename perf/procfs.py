@@ -143,14 +143,15 @@ def resident_frames(pid: int) -> np.ndarray | None:
     return frames
 
 
+def distinct_kb(frames: Iterable[np.ndarray]) -> int:
+    """kB of the distinct page frames among several processes' ``resident_frames``."""
+    arrays = list(frames)
+    return int(np.unique(np.concatenate(arrays)).size) * PAGE // 1024 if arrays else 0
+
+
 def footprint_kb(pids: Iterable[int]) -> int | None:
     """Distinct resident pages of all ``pids`` together, in kB; None when any cannot be read."""
-    frames = []
-    for pid in pids:
-        found = resident_frames(pid)
-        if found is None:
-            return None
-        frames.append(found)
-    if not frames:
+    frames = [resident_frames(pid) for pid in pids]
+    if not frames or any(f is None for f in frames):
         return None
-    return int(np.unique(np.concatenate(frames)).size) * PAGE // 1024
+    return distinct_kb(f for f in frames if f is not None)

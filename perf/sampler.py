@@ -5,8 +5,9 @@ the frames decided between them; memory is each process's last reading inside th
 run, so every buffer and cache is at its working size, and before any process starts to shut down).
 A process is also read as soon as it is first seen, so even a short-lived one has a reading. The
 footprint (distinct resident pages of all the processes, see ``procfs``) costs about 25 ms a process,
-so it is read every two seconds only, and only as root; a reading counts only once every process
-the run has is in it (board A starts after board B is live).
+so it is read every two seconds only, once for both totals (with and without the launchers), and
+only as root; a reading counts only once every process the run has is in it (board A starts after
+board B is live).
 """
 
 from __future__ import annotations
@@ -16,7 +17,15 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from lanepilot.perf.procfs import LAUNCHER, Memory, cpu_seconds, footprint_kb, memory, pipeline_processes
+from lanepilot.perf.procfs import (
+    LAUNCHER,
+    Memory,
+    cpu_seconds,
+    distinct_kb,
+    memory,
+    pipeline_processes,
+    resident_frames,
+)
 
 CPU_PERIOD_S = 0.25
 """Reading every thread's schedstat of a dozen processes costs the suite CPU on the cores it measures;
@@ -107,10 +116,11 @@ class Sampler:
             tick += 1
 
     def _read_footprint(self, now: int, processes: dict[str, int]) -> None:
-        everything = footprint_kb(processes.values())
-        if everything is None:
+        frames = {key: resident_frames(pid) for key, pid in processes.items()}
+        if not frames or any(f is None for f in frames.values()):
             return
-        stages = footprint_kb(pid for key, pid in processes.items() if not key.startswith(LAUNCHER))
+        everything = distinct_kb(f for f in frames.values() if f is not None)
+        stages = distinct_kb(f for key, f in frames.items() if f is not None and not key.startswith(LAUNCHER))
         self.samples.footprint.append((now, frozenset(processes), everything, stages))
 
     def close(self) -> Samples:
