@@ -5,8 +5,7 @@ bytes in three that nothing reads. Converting in the capture process instead mov
 ``cvtColor`` from one stage to the other (identical edges) and cuts the frame from 230 KB to 77 KB,
 which Zenoh's shared memory path moves for less: measured on two cores at 30 fps (perf/README.md).
 Colour is kept when a preprocess option reads it (the ``color`` features, the yellow lift, ridges of
-the yellow channel), or when
-``[bus] gray_frames = false`` asks for it (a viewer that wants colour).
+the yellow channel), or when ``[bus] gray_frames = false`` asks for it (a viewer that wants colour).
 """
 
 from __future__ import annotations
