@@ -35,7 +35,7 @@ from lanepilot.bus.messages import (
     SerialDecision,
     Steering,
 )
-from lanepilot.bus.topics import FRAMES, STEERING, TOPICS
+from lanepilot.bus.topics import FRAMES, TOPICS
 from lanepilot.config import AppConfig
 from lanepilot.recording import Recorded
 
@@ -69,11 +69,14 @@ class SerialReplayStep:
 
     def __init__(self, config: AppConfig, decision_times: dict[int, int]) -> None:
         from lanepilot.stages.serial.core import SerialCore
+        from lanepilot.stages.serial.stage import paced_fps
+        from lanepilot.stages.serial.staleness import StaleRule
 
         cfg = config.serial
         armed = cfg.armed or not cfg.port
-        self.core = SerialCore(keepalive_ns=cfg.keepalive_ms * 1_000_000,
-                               stale_ns=int(STEERING.stale_timeout_s * 1e9), armed=armed)
+        stale = StaleRule.from_config(cfg.stale_periods, cfg.stale_min_ms, cfg.stale_max_ms,
+                                      paced_fps(config.capture))
+        self.core = SerialCore(keepalive_ns=cfg.keepalive_ms * 1_000_000, stale=stale, armed=armed)
         self._times = decision_times
 
     def control(self, msg: Control) -> None:

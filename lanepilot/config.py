@@ -59,8 +59,20 @@ class SerialConfig:
     ready_timeout_s: float = 2.0
     write_timeout_s: float = 0.05
     reconnect_max_s: float = 2.0
+    stale_periods: float = 3.0
+    """Tracking's output is stale after this many input periods (the slower of --fps and the measured one)..."""
+    stale_min_ms: float = 150.0
+    """...but never sooner than this (jitter at high rates)..."""
+    stale_max_ms: float = 1000.0
+    """...nor later (and this while the rate is still unknown)."""
     armed: bool = False
     """A real port starts disarmed unless this (or --armed) says otherwise; the virtual one is armed."""
+
+    def __post_init__(self) -> None:
+        if self.stale_periods <= 0:
+            raise ValueError(f"stale_periods must be above 0, got {self.stale_periods}")
+        if not 0 < self.stale_min_ms <= self.stale_max_ms:
+            raise ValueError(f"need 0 < stale_min_ms <= stale_max_ms, got {self.stale_min_ms} and {self.stale_max_ms}")
 
 
 @dataclass(frozen=True)

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from lanepilot.stages.serial.core import SerialCore
+from lanepilot.stages.serial.staleness import StaleRule
 
 MS = 1_000_000
 
 
 def _core(armed: bool = True) -> SerialCore:
-    return SerialCore(keepalive_ns=100 * MS, stale_ns=166 * MS, armed=armed)
+    return SerialCore(keepalive_ns=100 * MS, stale=StaleRule.fixed(166 * MS), armed=armed)
 
 
 def _send(core: SerialCore, position: float | None, t_ms: int, stop: bool = False):  # type: ignore[no-untyped-def]

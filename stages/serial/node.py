@@ -1,7 +1,9 @@
 """Serial stage process: tracking's steering -> framed (or paper) bytes on the UART.
 
 It writes a stop on every way out: end of loop, signal, exception. Each steering message gets a
-published decision (sent or suppressed), so every frame has an end-to-end latency.
+published decision (sent or suppressed), so every frame has an end-to-end latency. Before its first
+byte it takes over the launcher's latched arm / emergency-stop state (``restore``), so a restart
+never undoes ``lanepilot stop``.
 """
 
 from __future__ import annotations
@@ -15,18 +17,23 @@ from lanepilot.config import AppConfig
 from lanepilot.lifecycle import StopFlag
 from lanepilot.paramserver import ParamServer
 from lanepilot.stage_runner import run_stage
-from lanepilot.stages.serial.stage import SerialStage
+from lanepilot.stages.serial.restore import startup_command
+from lanepilot.stages.serial.stage import SerialStage, paced_fps
 
 log = logging.getLogger("serial")
 
 MAX_WAIT_S = 0.05
+LATCH_TIMEOUT_S = 2.0
 
 
 def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     telemetry = node.publisher(TELEMETRY)
-    stage = SerialStage(config.serial, STEERING.stale_timeout_s, on_telemetry=telemetry.put)
+    stage = SerialStage(config.serial, paced_fps(config.capture), on_telemetry=telemetry.put)
     steering = node.subscribe(STEERING, depth=8)
     control = node.subscribe(CONTROL, depth=8)
+    restored = startup_command(node.session, config.vehicle, LATCH_TIMEOUT_S)
+    if restored is not None:
+        stage.control(restored, "launcher latch")
     decisions = node.publisher(DECISIONS)
     stage.configure(config.pid, None)
     params = ParamServer(node, config, lambda old, new: stage.configure(new, old), deferred=True,

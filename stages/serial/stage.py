@@ -12,24 +12,33 @@ from collections import Counter
 from collections.abc import Callable
 
 from lanepilot.bus.messages import DECISION_REASONS, SerialDecision, Steering, Telemetry
-from lanepilot.config import SerialConfig
+from lanepilot.config import CaptureConfig, SerialConfig
 from lanepilot.lifecycle import StartupError
 from lanepilot.stages.serial.core import Decision, SerialCore
 from lanepilot.stages.serial.params import PidParams
 from lanepilot.stages.serial.port import PortLink
 from lanepilot.stages.serial.protocol import STOP_VALUE, Encoder
+from lanepilot.stages.serial.staleness import StaleRule
 from lanepilot.stages.serial.telemetry import parse_stat
 
 log = logging.getLogger("serial")
 
 STOP_REPEATS = 3
 MIN_WAIT_S = 0.001
+READY_POLL_S = 0.01
+"""How often a reopened port is read for the firmware's ready line."""
 PORT_DOWN = DECISION_REASONS.index("port_down")
 
 
+def paced_fps(capture: CaptureConfig) -> float:
+    """The frame rate the config fixes, or 0 when the source sets its own pace (or none: max rate)."""
+    return 0.0 if capture.max_rate else capture.fps
+
+
 class SerialStage:
-    def __init__(self, cfg: SerialConfig, stale_s: float,
+    def __init__(self, cfg: SerialConfig, fps: float,
                  on_telemetry: Callable[[Telemetry], None] | None = None) -> None:
+        """``fps``: the frame rate the config fixes (0 when the source paces itself), for staleness."""
         if not cfg.port:
             raise StartupError("no serial port given (use --serial PORT, or let the launcher make a virtual one)")
         self.cfg = cfg
@@ -40,8 +49,8 @@ class SerialStage:
             raise StartupError(f"cannot open serial port {cfg.port}")
         self.link.wait_ready(time.monotonic() + cfg.ready_timeout_s)
         self.encoder = Encoder(cfg.protocol)
-        self.core = SerialCore(keepalive_ns=cfg.keepalive_ms * 1_000_000, stale_ns=int(stale_s * 1e9),
-                               armed=cfg.armed)
+        self.core = SerialCore(keepalive_ns=cfg.keepalive_ms * 1_000_000, armed=cfg.armed,
+                               stale=StaleRule.from_config(cfg.stale_periods, cfg.stale_min_ms, cfg.stale_max_ms, fps))
         self.counters: Counter[str] = Counter()
         self._on_telemetry = on_telemetry
         self.pid = PidParams()
@@ -57,6 +66,9 @@ class SerialStage:
             return False
         now = time.monotonic_ns()
         self.link.try_open(now / 1e9)
+        if self.link.is_open and not self.link.ready(now / 1e9):
+            self.counters["held_for_ready"] += 1
+            return False
         if self.link.write(self.encoder.encode(decision.value)):
             self.core.sent(decision.value, now)
             self.counters["bytes_sent"] += 1
@@ -67,16 +79,17 @@ class SerialStage:
 
     def poll(self) -> None:
         """Read what the firmware said; relay its telemetry. A reopened port means a reset Uno (DTR),
-        which has lost run-time settings, so they are sent again."""
-        if self.link.is_open and self.link.opens != self._pid_opens:
-            self._pid_opens = self.link.opens
-            self.configure(self.pid, None)
+        which has lost run-time settings and its last value: once it is ready, both are sent again."""
         for line in self.link.poll_lines():
             stat = parse_stat(line, time.monotonic_ns())
             if stat is not None and self._on_telemetry is not None:
                 self._on_telemetry(stat)
             elif line.startswith((b"LP CFG", b"LP ERR")):
                 log.info("firmware: %s", line.decode(errors="replace").strip())
+        if self.link.opens != self._pid_opens and self.link.ready(time.monotonic()):
+            self._pid_opens = self.link.opens
+            self.core.forget_sent()
+            self.configure(self.pid, None)
 
     def refuse_pid(self, pid: PidParams) -> str | None:
         """Why PID values cannot reach the firmware, if they cannot."""
@@ -119,6 +132,8 @@ class SerialStage:
         """
         if not self.link.is_open:
             return max(MIN_WAIT_S, self.link.next_attempt_s - time.monotonic())
+        if not self.link.ready(time.monotonic()):
+            return READY_POLL_S
         now = time.monotonic_ns()
         return max(MIN_WAIT_S, (self.core.next_deadline_ns(now) - now) / 1e9)
 
@@ -126,7 +141,8 @@ class SerialStage:
         decision = self.core.on_steering(msg.position, msg.stop, msg.width, time.monotonic_ns())
         sent = self._write(decision)
         return SerialDecision(header=msg.header.derive(), value=decision.value, sent=sent,
-                              reason=decision.reason_index if self.link.is_open else PORT_DOWN,
+                              reason=decision.reason_index if sent or self.link.ready(time.monotonic())
+                              else PORT_DOWN,
                               armed=self.core.armed, write_ns=time.monotonic_ns(), truth_center=msg.truth_center,
                               truth_row=msg.truth_row)
 
