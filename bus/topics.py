@@ -82,3 +82,9 @@ def stats_key(vehicle: str, stage: str) -> str:
 def alive_key(vehicle: str, process: str) -> str:
     """Liveliness token key: held by each running process, watched by the launcher and monitors."""
     return f"{KEY_ROOT}/{vehicle}/alive/{process}"
+
+
+def control_state_key(vehicle: str) -> str:
+    """Queryable: the latched arm / disarm / emergency-stop state, held by the launcher that runs the serial
+    stage, answered as the Control message that recreates it (``stages/serial/latch.py``)."""
+    return f"{KEY_ROOT}/{vehicle}/control/state"

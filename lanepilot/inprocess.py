@@ -1,7 +1,9 @@
 """``lanepilot run --in-process``: the same stage steps called one after another, with no bus.
 
 For single-core boards, and as the perf suite's reference. Each step is the very object the stage
-processes run (``stages/*/step.py`` and ``SerialStage``), so the bytes on the wire are the same.
+processes run (``stages/*/step.py`` and ``SerialStage``), so the bytes on the wire are the same; the
+serial stage's keepalive and stale stop run on a thread of their own (``SerialTicker``), as they do
+between messages in the stage process.
 """
 
 from __future__ import annotations
@@ -13,7 +15,6 @@ import time
 from pathlib import Path
 
 from lanepilot.bus.messages import DECISION_REASONS
-from lanepilot.bus.topics import STEERING
 from lanepilot.config import AppConfig
 from lanepilot.launcher import run_dir
 from lanepilot.lifecycle import StopFlag
@@ -21,7 +22,8 @@ from lanepilot.monitor import trace_record
 from lanepilot.stages.capture.step import open_configured, paced_frames
 from lanepilot.stages.hough.step import HoughStep
 from lanepilot.stages.preprocess.step import PreprocessStep
-from lanepilot.stages.serial.stage import SerialStage
+from lanepilot.stages.serial.stage import SerialStage, paced_fps
+from lanepilot.stages.serial.ticker import SerialTicker
 from lanepilot.stages.tracking.step import TrackingStep
 from lanepilot.vserial import VirtualSerialPort
 
@@ -42,7 +44,7 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
     stop = StopFlag()
     source, rate = open_configured(config.capture)
     preprocess, hough, tracking = PreprocessStep(config), HoughStep(config), TrackingStep(config)
-    serial = SerialStage(config.serial, STEERING.stale_timeout_s)
+    serial = SerialStage(config.serial, paced_fps(config.capture))
     serial.configure(config.pid, None)
     trace_file = trace.open("w") if trace else None
     latencies: list[float] = []
@@ -50,7 +52,7 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
     next_status = time.monotonic() + config.launcher.status_interval_s
     started = time.monotonic()
     try:
-        with source:
+        with source, SerialTicker(serial) as ticker:
             for frame in paced_frames(source, rate, config.capture, stop):
                 frame.header.stamp("capture", time.monotonic_ns())
                 edges = preprocess(frame)
@@ -59,9 +61,10 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
                 lanes.header.stamp("hough", time.monotonic_ns())
                 steering = tracking(lanes)
                 steering.header.stamp("tracking", time.monotonic_ns())
-                decision = serial.on_steering(steering)
-                decision.header.stamp("serial", time.monotonic_ns())
-                serial.poll()
+                with ticker.held() as stage:
+                    decision = stage.on_steering(steering)
+                    decision.header.stamp("serial", time.monotonic_ns())
+                    stage.poll()
                 frames += 1
                 latencies.append((decision.write_ns - decision.header.capture_ns) / 1e6)
                 if trace_file is not None:

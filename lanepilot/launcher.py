@@ -3,7 +3,8 @@
 Stages are fresh interpreters (``python -m module``), never forks of this process, which holds a Zenoh
 session. Each runs in its own process group, so the terminal's Ctrl-C reaches only the launcher, which
 then stops the stages in pipeline order with the serial stage last: its final write is a stop. Stages
-ask the kernel to SIGTERM them if the launcher dies, so none is orphaned.
+ask the kernel to SIGTERM them if the launcher dies, so none is orphaned. The launcher also holds the
+operator's latched arm / emergency-stop state for the serial stage it restarts (``control_latch``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import zenoh
 
 from lanepilot.bus.session import open_stage_session
 from lanepilot.config import AppConfig, dumps_json
+from lanepilot.control_latch import ControlLatch
 from lanepilot.lifecycle import PARENT_ENV, StopFlag
 from lanepilot.monitor import RunMonitor, StatusLine
 from lanepilot.processes import HUB, SOURCE, ProcessSpec, stages_for
@@ -96,6 +98,8 @@ class Launcher:
         try:
             with open_stage_session(self.config.bus) as session:
                 monitor = RunMonitor(session, self.config.vehicle, self.trace)
+                latch = (ControlLatch(session, self.config.vehicle, self.config.serial.armed)
+                         if any(m.spec.name == "serial" for m in self.stages) else None)
                 try:
                     self._start_stages(monitor)
                     self._supervise(monitor)
@@ -103,6 +107,8 @@ class Launcher:
                     self._stop_all()
                     log.info("%s", monitor.summary())
                     monitor.close()
+                    if latch is not None:
+                        latch.close()
         except LaunchError as error:
             log.error("%s", error)
             self._stop_all()

@@ -4,6 +4,10 @@
 exclusive (a second writer would interleave bytes) and writes time out, so a wedged USB link never
 stalls the stage. When the port vanishes the stage keeps deciding (and stopping) and retries opening
 with exponential backoff, logging one line per attempt.
+
+Opening an Uno's port toggles DTR and resets it; for about a second its bootloader owns the UART and
+drops what arrives. So after every open, the first and each reopen alike, the link is not *ready*
+until the firmware's ready line arrives, or ``ready_timeout_s`` passes (a firmware that never greets).
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ class PortLink:
         self._backoff_s = 0.05
         self._next_try = 0.0
         self._rx = bytearray()
+        self._ready_by: float | None = None
+        """While set: opened, waiting for the ready line until this monotonic time."""
 
     @property
     def next_attempt_s(self) -> float:
@@ -64,19 +70,38 @@ class PortLink:
         self.port = port
         self.opens += 1
         self._backoff_s = 0.05
-        log.info("serial port %s open at %d baud%s", self.url, self.baud,
-                 "" if self.opens == 1 else f" (reconnect {self.opens - 1})")
+        self.firmware = None
+        self._ready_by = now_s + self.ready_timeout_s if self.ready_timeout_s > 0 else None
+        waiting = f"; waiting up to {self.ready_timeout_s:.1f} s for the firmware's ready line" if self._ready_by \
+            else ""
+        log.info("serial port %s open at %d baud%s%s", self.url, self.baud,
+                 "" if self.opens == 1 else f" (reconnect {self.opens - 1})", waiting)
         return True
 
+    def ready(self, now_s: float) -> bool:
+        """Open, and the firmware has greeted since (or will not: the ready timeout has passed).
+
+        Reads nothing itself: the ready line is seen by ``poll_lines``, which the caller runs anyway.
+        """
+        if self.port is None:
+            return False
+        if self._ready_by is None:
+            return True
+        if self.firmware is not None:
+            self._ready_by = None
+            return True
+        if now_s >= self._ready_by:
+            self._ready_by = None
+            log.warning("no ready line from the firmware on %s within %.1f s of opening; sending anyway",
+                        self.url, self.ready_timeout_s)
+            return True
+        return False
+
     def wait_ready(self, deadline_s: float) -> None:
-        """Wait for the firmware's ready line; opening an Uno's port resets it through DTR."""
-        while self.port is not None and time.monotonic() < deadline_s:
+        """Block until ready (start-up, before the stage has anything to say)."""
+        while not self.ready(time.monotonic()) and time.monotonic() < deadline_s:
             self.poll_lines()
-            if self.firmware is not None:
-                return
             time.sleep(0.01)
-        if self.firmware is None:
-            log.info("no ready line from the firmware within %.1f s; sending anyway", self.ready_timeout_s)
 
     def _schedule_retry(self, now_s: float, message: str) -> None:
         log.warning("%s; retrying in %.2f s", message, self._backoff_s)
