@@ -1,4 +1,4 @@
-"""The board's Zenoh hub process: a router (default topology) or the seed peer of a peer mesh.
+"""The board's Zenoh hub process: the seed peer of the one-board peer mesh (default), or a router.
 
 The launcher starts it before any stage, so stages always have something to connect to.
 """

@@ -22,6 +22,19 @@ class Configuration:
     def hops(self) -> int:
         return 0 if self.in_process else BUS_HOPS
 
+    @property
+    def label(self) -> str:
+        """Its name, marked "(default)" when it is what ``lanepilot run`` does on one board: read from the
+        config, so the suite's tables can never call another layout the default."""
+        return f"{self.name} (default)" if self.name == default_configuration() else self.name
+
+
+def default_configuration() -> str:
+    """The configuration ``lanepilot run`` runs without flags: its one-board topology."""
+    from lanepilot.config import load_config
+
+    return load_config().bus.topology
+
 
 IN_PROCESS = Configuration("in-process", "the same stage steps in one process, no bus (the reference)",
                            in_process=True)

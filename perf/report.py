@@ -6,7 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 from lanepilot.perf.compare import Runs, startup
-from lanepilot.perf.configs import MAX, PACED_30, PACED_90
+from lanepilot.perf.configs import CONFIGURATIONS, MAX, PACED_30, PACED_90
 from lanepilot.perf.metrics import RunMetrics
 from lanepilot.perf.suite import SuiteResult
 from lanepilot.perf.verdicts import BaselineVerdict, TargetVerdict
@@ -55,7 +55,11 @@ def summary_table(result: SuiteResult, pinning: str) -> list[str]:
     rows = []
     for label, cell in ROWS:
         rows.append([label] + [cell(by_config[n], derived.get(n, {}), startup(by_config[n])) for n in names])
-    return _table([f"taskset -c {pinning}", *names], rows)
+    return _table([f"taskset -c {pinning}", *(_label(n) for n in names)], rows)
+
+
+def _label(name: str) -> str:
+    return CONFIGURATIONS[name].label if name in CONFIGURATIONS else name
 
 
 def hop_table(result: SuiteResult, pinning: str) -> list[str]:
@@ -72,7 +76,7 @@ def hop_table(result: SuiteResult, pinning: str) -> list[str]:
     topics = sorted({t for n in names for t in by_config[n][PACED_30].bytes_per_msg})
     rows += [[f"{topic} (bytes/frame)"] + [str(by_config[n][PACED_30].bytes_per_msg.get(topic, "-")) for n in names]
              for topic in topics]
-    return _table([f"bus, taskset -c {pinning}", *names], rows)
+    return _table([f"bus, taskset -c {pinning}", *(_label(n) for n in names)], rows)
 
 
 def process_table(result: SuiteResult, pinning: str) -> list[str]:

@@ -22,8 +22,15 @@ def test_defaults_are_the_paper_preset() -> None:
     assert config.hough.left_band_deg == (-50.0, -25.0) and config.hough.right_band_deg == (25.0, 55.0)
     assert config.tracking.paa_window == 8 and config.tracking.stop_after_frames == 8
     assert config.tracking.smoothing == "kalman"
-    assert config.serial.protocol == "framed" and config.bus.topology == "router"
+    assert config.serial.protocol == "framed" and config.bus.topology == "peer"
     assert config.bus.multicast_scouting is False
+
+
+def test_one_board_meshes_and_two_boards_link_routers() -> None:
+    """The default topology is stated once (the preset); the two-board profile needs routers to link."""
+    assert load_config(profile="single-board").bus.topology == "peer"
+    assert load_config(profile="two-board").bus.topology == "router"
+    assert load_config(preset="robust").bus.topology == "peer"
 
 
 def test_layers_apply_in_order(tmp_path: Path) -> None:
@@ -75,3 +82,10 @@ def test_round_trip_through_the_launcher_json_and_toml(tmp_path: Path) -> None:
     path = _write(tmp_path, dumps_toml(config))
     again = load_config(path, camera="dashcam")
     assert again == config
+
+
+def test_perf_suite_calls_the_configured_topology_the_default() -> None:
+    from lanepilot.perf.configs import CONFIGURATIONS
+
+    defaults = [c.name for c in CONFIGURATIONS.values() if c.label.endswith("(default)")]
+    assert defaults == [load_config().bus.topology] == ["peer"]
