@@ -17,7 +17,7 @@ timer) and feeds it at this frame's time; and the serial stage runs with a short
 (``LOCKSTEP_KEEPALIVE_MS``) so that wait is short. Extra keepalives repeat the last value, and the
 firmware is ticked before bytes are fed, so they refresh its watchdog and change nothing else: the
 trajectory is the same run to run. The one wall-clock effect that could change it, the serial stage's
-stale-input stop when the world itself is slow (over 167 ms between frames on a loaded machine), is
+stale-input stop when the world itself is slow (over three frame periods between frames on a loaded machine), is
 dropped and counted (``_keep``); a stall that is real in simulated time (lost decisions) goes through.
 
 **Real time**. The camera renders at ``fps`` on the wall clock, the pipeline runs free, and bytes are
@@ -249,7 +249,7 @@ class SimShell:
     def _keep(self, frames: list[WireFrame], decided: int | None) -> list[WireFrame]:
         """The frames to feed: all but stale-input stops that only wall-clock time produced.
 
-        The serial stage stops when its input is stale for 167 ms of *wall* time. In lockstep the
+        The serial stage stops when its input is stale for three periods of *wall* time. In lockstep the
         pipeline waits in simulated time while the world works, so when this frame's decision did
         come and is not a stop, a stop frame beside it is an artefact of a slow world (a loaded
         machine), not of the simulated run: it is dropped, and counted. When decisions are lost the
