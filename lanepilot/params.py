@@ -17,6 +17,7 @@ import threading
 import time
 import tomllib
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,7 @@ from lanepilot.toolbus import add_remote_flags, open_tool_session
 
 STAGE_OF_SECTION = {section: stage for stage, section in SECTION_OF_STAGE.items()}
 ANSWER_TIMEOUT_S = 5.0
+QUERY_RETRY_S = 0.05
 
 
 def toml_value(value: Any) -> str:
@@ -88,15 +90,25 @@ def save(path: Path, changes: dict[str, dict[str, Any]]) -> None:
     path.write_text(text)
 
 
-def query_sections(session: zenoh.Session, vehicle: str, stage: str = "*") -> dict[str, dict[str, Any]]:
-    """section -> the serving stage's description, from every stage that answers."""
+def query_sections(session: zenoh.Session, vehicle: str, stage: str = "*",
+                   wanted: Sequence[str] = ()) -> dict[str, dict[str, Any]]:
+    """section -> the serving stage's description, from every stage that answers.
+
+    Asked again until every ``wanted`` section has answered or the answer timeout passes: a session
+    just opened may not yet know every stage's queryable, and a query it routes nowhere ends at once.
+    """
     out: dict[str, dict[str, Any]] = {}
-    for reply in session.get(params_key(vehicle, stage), target=zenoh.QueryTarget.ALL,
-                             consolidation=zenoh.ConsolidationMode.NONE, timeout=ANSWER_TIMEOUT_S):
-        if reply.ok is not None:
-            body = json.loads(reply.ok.payload.to_bytes())
-            out[body["section"]] = body
-    return out
+    deadline = time.monotonic() + ANSWER_TIMEOUT_S
+    while True:
+        for reply in session.get(params_key(vehicle, stage), target=zenoh.QueryTarget.ALL,
+                                 consolidation=zenoh.ConsolidationMode.NONE,
+                                 timeout=max(0.1, deadline - time.monotonic())):
+            if reply.ok is not None:
+                body = json.loads(reply.ok.payload.to_bytes())
+                out[body["section"]] = body
+        if all(w in out for w in wanted) or time.monotonic() + QUERY_RETRY_S >= deadline:
+            return out
+        time.sleep(QUERY_RETRY_S)
 
 
 def set_values(session: zenoh.Session, vehicle: str, section: str, values: dict[str, Any]) -> dict[str, Any]:
@@ -153,8 +165,8 @@ def cmd_param(args: argparse.Namespace) -> int:
     config = _load(args)
     with open_tool_session(args, config) as session:
         if args.action == "list":
-            sections = query_sections(session, config.vehicle)
             wanted = args.names or list(STAGE_OF_SECTION)
+            sections = query_sections(session, config.vehicle, wanted=wanted)
             missing = [s for s in wanted if s not in sections]
             for section in wanted:
                 if section in sections:
@@ -165,7 +177,7 @@ def cmd_param(args: argparse.Namespace) -> int:
         if args.action == "get":
             for name in args.names:
                 section, key = _dotted(name)
-                body = query_sections(session, config.vehicle, STAGE_OF_SECTION[section]).get(section)
+                body = query_sections(session, config.vehicle, STAGE_OF_SECTION[section], [section]).get(section)
                 if body is None:
                     raise RuntimeError(f"no running {STAGE_OF_SECTION[section]} stage answered")
                 if key not in body["values"]:

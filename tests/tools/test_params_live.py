@@ -78,7 +78,7 @@ def test_toml_set_keeps_comments_and_layout(tmp_path: Path) -> None:
 def test_serial_stage_sends_pid_as_config_frames(tmp_path: Path) -> None:
     pty = TestPty(tmp_path / "tty")
     try:
-        stage = SerialStage(SerialConfig(port=str(pty.link), ready_timeout_s=0.0, armed=True), 0.2)
+        stage = SerialStage(SerialConfig(port=str(pty.link), ready_timeout_s=0.0, armed=True), 30.0)
         stage.configure(PidParams(kp=1.5, base_pwm=120), None)
         stage.configure(PidParams(kp=1.5, base_pwm=110, kd=0.25), PidParams(kp=1.5, base_pwm=120))
         stage.close()
