@@ -6,13 +6,12 @@ The launcher starts it before any stage, so stages always have something to conn
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-from pathlib import Path
 
+from lanepilot.base.options import add_config_flags, config_from_args
 from lanepilot.bus.session import open_hub_session
 from lanepilot.bus.topics import alive_key
-from lanepilot.config import ConfigError, from_dict
+from lanepilot.config import ConfigError
 from lanepilot.lifecycle import StopFlag, die_with_parent, setup_logging
 
 log = logging.getLogger("hub")
@@ -20,14 +19,14 @@ log = logging.getLogger("hub")
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="lanepilot-hub", description="lanepilot Zenoh router")
-    parser.add_argument("--config-json", type=Path, required=True)
+    add_config_flags(parser)
     args = parser.parse_args(argv)
     setup_logging("hub")
     die_with_parent()
     stop = StopFlag()
     try:
-        config = from_dict(json.loads(args.config_json.read_text()), origin=str(args.config_json))
-    except (OSError, ValueError, ConfigError) as error:
+        config = config_from_args(args)
+    except ConfigError as error:
         log.error("%s", error)
         return 2
     try:

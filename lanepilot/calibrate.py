@@ -208,10 +208,10 @@ def _toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
     from lanepilot.params import save
 
-    config = _load(args)
+    config = config_from_args(args)
     segments, image = collect_segments(config, args.image, args.samples)
     result = suggest(segments, image.shape[0], config, args.margin)
     cv2.imwrite(str(args.out), overlay(image, segments, result, config))
@@ -236,11 +236,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     cal = sub.add_parser("calibrate", help="overlay the ROI and angle bands on a real frame and suggest better ones")
     cal.add_argument("image", help="an image, a video, camera:N, picamera or synthetic")
-    _config_flags(cal)
+    add_config_flags(cal)
     cal.add_argument("--out", type=Path, default=Path("calibration.png"), help="overlay PNG to write")
     cal.add_argument("--samples", type=int, default=10, help="frames of a video or camera to collect segments from")
     cal.add_argument("--margin", type=float, default=5.0, help="degrees added on each side of a band")

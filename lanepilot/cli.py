@@ -13,64 +13,14 @@ import logging
 import socket
 import sys
 from pathlib import Path
-from typing import Any
 
-from lanepilot.config import ConfigError, available, dumps_toml, load_config, parse_override
+from lanepilot.base.options import add_config_flags, config_from_args
+from lanepilot.config import ConfigError, dumps_toml
 from lanepilot.lifecycle import setup_logging
 
 log = logging.getLogger("lanepilot")
 
 PROFILES = ("single-board", "two-board")
-
-
-def _config_flags(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", type=Path, help="TOML config file (a section per stage)")
-    parser.add_argument("--preset", help=f"algorithm values: {', '.join(available('preset'))}")
-    parser.add_argument("--camera", help=f"camera profile: {', '.join(available('camera'))} or a .toml file")
-    parser.add_argument("--vehicle", help="vehicle name in the bus keys (lanepilot/<vehicle>/...)")
-    parser.add_argument("--source", help="synthetic | picamera | camera:N | video file(s) | image folder/glob")
-    parser.add_argument("--serial", metavar="PORT", help="serial port or pyserial URL (default: a virtual port)")
-    parser.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
-    parser.add_argument("--fps", type=float, help="pace the source at this rate")
-    parser.add_argument("--max-rate", action="store_true", default=None, help="do not pace the source")
-    parser.add_argument("--loop", action="store_true", default=None, help="loop a video or image folder")
-    parser.add_argument("--frames", type=int, help="stop after this many frames")
-    parser.add_argument("--topology", choices=("router", "peer"), help="Zenoh topology on the board")
-    parser.add_argument("--router", metavar="ENDPOINT", help="the board hub's Zenoh endpoint")
-    parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                        help="override any config key (repeatable)")
-
-
-def _overrides(args: argparse.Namespace) -> dict[str, Any]:
-    flags: dict[str, Any] = {}
-
-    def put(section: str, key: str, value: Any) -> None:
-        if value is not None:
-            flags.setdefault(section, {})[key] = value
-
-    if args.vehicle:
-        flags["vehicle"] = args.vehicle
-    put("capture", "source", args.source)
-    put("capture", "fps", args.fps)
-    put("capture", "max_rate", args.max_rate)
-    put("capture", "loop", args.loop)
-    put("capture", "max_frames", args.frames)
-    put("serial", "port", args.serial)
-    put("serial", "protocol", args.protocol)
-    put("bus", "topology", args.topology)
-    put("bus", "router_endpoint", args.router)
-    put("bus", "link_endpoint", getattr(args, "link", None))
-    if getattr(args, "armed", False):
-        put("serial", "armed", True)
-    for text in args.set:
-        section, key, value = parse_override(text)
-        put(section, key, value)
-    return flags
-
-
-def _load(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    return load_config(args.config, preset=args.preset, camera=args.camera, profile=getattr(args, "profile", None),
-                       overrides=_overrides(args))
 
 
 def _board(args: argparse.Namespace) -> str:
@@ -88,7 +38,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from lanepilot.launcher import Launcher
 
     board = _board(args)
-    config = _load(args)
+    config = config_from_args(args)
     config = dataclasses.replace(config, bus=dataclasses.replace(config.bus, board=board))
     if board != "single" and not config.bus.link_endpoint:
         raise ConfigError("two-board: set [bus] link_endpoint (board B's address, e.g. tls/board-b.local:7448) "
@@ -107,14 +57,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
-    sys.stdout.write(dumps_toml(_load(args)))
+    sys.stdout.write(dumps_toml(config_from_args(args)))
     return 0
 
 
 def cmd_control(args: argparse.Namespace) -> int:
     from lanepilot.launcher import publish_control
 
-    config = _load(args)
+    config = config_from_args(args)
     origin = f"{getpass.getuser()}@{socket.gethostname()}"
     publish_control(config, args.command_name, origin)
     log.info("%s sent to %s", args.command_name, config.vehicle)
@@ -135,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run the pipeline on this board")
-    _config_flags(run)
+    add_config_flags(run)
     run.add_argument("--profile", default="single-board", choices=PROFILES, help="deployment (deploy/profiles)")
     run.add_argument("--board", choices=("A", "B"), help="two-board: which board this is")
     run.add_argument("--link", metavar="ENDPOINT", help="two-board: board B's link endpoint, e.g. tls/10.0.0.2:7448")
@@ -147,13 +97,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
 
     config = sub.add_parser("config", help="print the effective config")
-    _config_flags(config)
+    add_config_flags(config)
     config.set_defaults(func=cmd_config)
 
     for name, text in (("arm", "let a running car drive"), ("disarm", "stop driving (motors stop)"),
                        ("stop", "emergency stop, latched until `lanepilot arm`")):
         control = sub.add_parser(name, help=text)
-        _config_flags(control)
+        add_config_flags(control)
         control.set_defaults(func=cmd_control, command_name="estop" if name == "stop" else name)
 
     certs = sub.add_parser("certs", help="make a CA and per-role certificates for two-board mutual TLS")

@@ -268,9 +268,9 @@ def run_checks(config: AppConfig) -> list[Check]:
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
 
-    config = _load(args)
+    config = config_from_args(args)
     results = run_checks(config)
     for result in results:
         sys.stdout.write(result.line() + "\n")
@@ -280,10 +280,10 @@ def cmd_doctor(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     doctor = sub.add_parser("doctor", help="check camera, serial and firmware, boards, clock, CPU, memory")
-    _config_flags(doctor)
+    add_config_flags(doctor)
     doctor.add_argument("--profile", default=None, help="deployment profile, as for run")
     doctor.add_argument("--strict", action="store_true", help="warnings fail too")
     doctor.set_defaults(func=cmd_doctor)

@@ -160,9 +160,9 @@ def _describe_lines(body: dict[str, Any]) -> list[str]:
 
 
 def cmd_param(args: argparse.Namespace) -> int:
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
 
-    config = _load(args)
+    config = config_from_args(args)
     with open_tool_session(args, config) as session:
         if args.action == "list":
             wanted = args.names or list(STAGE_OF_SECTION)
@@ -208,7 +208,7 @@ def cmd_param(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     param = sub.add_parser("param", help="get, set or list a running stage's parameters (live, checked)")
     param.add_argument("action", choices=("get", "set", "list"))
@@ -217,6 +217,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help=f"e.g. hough.threshold=40; sections: {live}")
     param.add_argument("--save", type=Path, nargs="?", const=Path(""), metavar="FILE",
                        help="set: also write the accepted values into this TOML (default: the --config file)")
-    _config_flags(param)
+    add_config_flags(param)
     add_remote_flags(param)
     param.set_defaults(func=cmd_param)

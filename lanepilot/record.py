@@ -291,18 +291,15 @@ def recording_metadata(config: Any) -> dict[str, str]:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    from lanepilot.base.options import config_from_args
     from lanepilot.bus.node import StageNode
-    from lanepilot.cli import _load
-    from lanepilot.config import ConfigError, from_dict
+    from lanepilot.config import ConfigError
     from lanepilot.lifecycle import StopFlag, die_with_parent
     from lanepilot.toolbus import open_tool_session
 
     die_with_parent()
     stop = StopFlag()
-    if args.config_json is not None:
-        config = from_dict(json.loads(args.config_json.read_text()), origin=str(args.config_json))
-    else:
-        config = _load(args)
+    config = config_from_args(args)
     topics = set(args.topics.split(",")) if args.topics else set(TOPICS) - NOT_RECORDED
     excluded = set(args.exclude.split(",")) if args.exclude else set()
     if unknown := (topics | excluded) - set(TOPICS):
@@ -387,16 +384,15 @@ def recording_of(config: Any, out: Path, exclude: str | None = None) -> Iterator
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     record = sub.add_parser("record", help="record every topic of a running car to MCAP (opens in Foxglove)")
     record.add_argument("out", type=Path, help="MCAP file to write (parts get -000, -001 with --split)")
-    _config_flags(record)
+    add_config_flags(record)
     _record_flags(record, run=False)
     record.add_argument("--topics", help=f"only these topics, comma-separated ({', '.join(TOPICS)})")
     record.add_argument("--exclude", help="all topics but these, comma-separated (e.g. frames)")
     record.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
-    record.add_argument("--config-json", type=Path, help=argparse.SUPPRESS)
     record.add_argument("--connect-timeout", type=float, default=5.0, help=argparse.SUPPRESS)
     add_remote_flags(record)
     record.set_defaults(func=cmd_record)

@@ -43,17 +43,17 @@ def extend_run(sub: argparse._SubParsersAction, add_flags: Callable[[argparse.Ar
 
 def config_timeout(args: argparse.Namespace) -> float:
     """How long a companion may wait for the run's hub: the launcher's own start timeout."""
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
 
-    return _load(args).launcher.start_timeout_s
+    return config_from_args(args).launcher.start_timeout_s
 
 
 @contextlib.contextmanager
 def companion_config(args: argparse.Namespace) -> Iterator[Path]:
     """The run's effective config as a JSON file, so a companion joins the same bus with the same values."""
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
 
-    with config_file(_load(args)) as path:
+    with config_file(config_from_args(args)) as path:
         yield path
 
 

@@ -8,14 +8,13 @@ arguments or opens sessions itself.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 from collections.abc import Callable
-from pathlib import Path
 
+from lanepilot.base.options import add_config_flags, config_from_args
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.session import open_stage_session
-from lanepilot.config import AppConfig, ConfigError, from_dict, load_config
+from lanepilot.config import AppConfig, ConfigError
 from lanepilot.lifecycle import StartupError, StopFlag, die_with_parent, setup_logging
 
 StageLoop = Callable[[AppConfig, StageNode, StopFlag], None]
@@ -26,21 +25,11 @@ log = logging.getLogger(__name__)
 
 
 def stage_arguments(stage: str) -> argparse.ArgumentParser:
+    """The launcher passes ``--config-json``; by hand, a stage takes the same config flags as any command."""
     parser = argparse.ArgumentParser(prog=f"lanepilot-{stage}", description=f"lanepilot {stage} stage")
-    parser.add_argument("--config-json", type=Path, help="effective config written by the launcher")
-    parser.add_argument("--config", type=Path, help="a TOML config (when run by hand)")
+    add_config_flags(parser)
     parser.add_argument("--log-level", default=None)
     return parser
-
-
-def load_stage_config(args: argparse.Namespace) -> AppConfig:
-    if args.config_json is not None:
-        try:
-            data = json.loads(args.config_json.read_text())
-        except (OSError, ValueError) as error:
-            raise ConfigError(f"{args.config_json}: cannot read the launcher's config: {error}") from None
-        return from_dict(data, origin=str(args.config_json))
-    return load_config(args.config)
 
 
 def run_stage(stage: str, loop: StageLoop, argv: list[str] | None = None) -> int:
@@ -49,7 +38,7 @@ def run_stage(stage: str, loop: StageLoop, argv: list[str] | None = None) -> int
     die_with_parent()
     stop = StopFlag()
     try:
-        config = load_stage_config(args)
+        config = config_from_args(args)
         with open_stage_session(config.bus) as session:
             node = StageNode(session, config.vehicle, stage)
             try:

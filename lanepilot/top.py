@@ -81,9 +81,9 @@ def render(snap: dict[str, Any]) -> str:
 
 
 def cmd_top(args: argparse.Namespace) -> int:
-    from lanepilot.cli import _load
+    from lanepilot.base.options import config_from_args
 
-    config = _load(args)
+    config = config_from_args(args)
     rates = pipeline_rates(args.rate or config.capture.fps)
     probe = ProcessProbe()
     iterations = 1 if args.once else args.iterations
@@ -118,10 +118,10 @@ def cmd_top(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     top = sub.add_parser("top", help="per-stage fps, latency, drops, CPU, memory and liveliness of a running car")
-    _config_flags(top)
+    add_config_flags(top)
     add_remote_flags(top)
     top.add_argument("--interval", type=float, default=1.0, help="seconds between refreshes")
     top.add_argument("--once", action="store_true", help="one table after --settle seconds; exit 1 on problems")

@@ -11,11 +11,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import logging
 import threading
 from collections.abc import Iterator
-from pathlib import Path
 
 from lanepilot.health import pipeline_rates
 from lanepilot.runhooks import companion_config, companion_process, config_timeout, extend_run
@@ -35,20 +33,15 @@ def _renderer_running(session: object, vehicle: str) -> bool:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from lanepilot.base.options import config_from_args
     from lanepilot.bus.topics import alive_key
-    from lanepilot.config import from_dict
     from lanepilot.lifecycle import StopFlag, die_with_parent
     from lanepilot.view.renderer import Renderer
     from lanepilot.view.server import ViewServer, ViewState
 
     die_with_parent()
     stop = StopFlag()
-    if args.config_json is not None:
-        config = from_dict(json.loads(args.config_json.read_text()), origin=str(args.config_json))
-    else:
-        from lanepilot.cli import _load
-
-        config = _load(args)
+    config = config_from_args(args)
     with open_tool_session(args, config, timeout_s=args.connect_timeout) as session:
         renderer = token = None
         if not args.no_render and not _renderer_running(session, config.vehicle):
@@ -100,15 +93,14 @@ def _run_view(args: argparse.Namespace) -> Iterator[None]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from lanepilot.cli import _config_flags
+    from lanepilot.base.options import add_config_flags
 
     view = sub.add_parser("view", help="live web view of a running car: camera with overlays, edges, positions")
-    _config_flags(view)
+    add_config_flags(view)
     add_remote_flags(view)
     _view_flags(view, run=False)
     view.add_argument("--no-render", action="store_true",
                       help="only serve frames the car renders (lanepilot run --view there)")
     view.add_argument("--connect-timeout", type=float, default=5.0, help=argparse.SUPPRESS)
-    view.add_argument("--config-json", type=Path, help=argparse.SUPPRESS)
     view.set_defaults(func=cmd_view)
     extend_run(sub, lambda run: _view_flags(run, run=True), _run_view)

@@ -1,0 +1,2 @@
+"""The ground floor: config, its schema, the message codecs and process plumbing. Imports nothing of
+lanepilot above it."""
