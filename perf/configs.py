@@ -68,6 +68,9 @@ class Lengths:
     paced_90: int
     floor_s: float
     """Seconds of the bare-Zenoh floor measurement, per payload size."""
+    footprint_s: float = 2.0
+    """Seconds between two footprint readings (root only; each costs about 25 ms of CPU a process, on
+    the cores measured)."""
 
     def frames(self, pacing: Pacing) -> int:
         return {MAX: self.max_rate, PACED_30: self.paced_30, PACED_90: self.paced_90}[pacing]
@@ -75,8 +78,9 @@ class Lengths:
 
 FULL = Lengths(max_rate=2000, paced_30=360, paced_90=1800, floor_s=6.0)
 """12 s at 30 fps gives a p99 from 300+ steady frames; 20 s at 90 fps resolves 0.1 % of drops."""
-QUICK = Lengths(max_rate=100, paced_30=45, paced_90=45, floor_s=1.5)
-"""A smoke run: every measurement, none of it meaningful as a figure."""
+QUICK = Lengths(max_rate=100, paced_30=45, paced_90=45, floor_s=1.5, footprint_s=0.5)
+"""A smoke run: every measurement, none of it meaningful as a figure. The steady part of a paced run is
+about a second, so the footprint is read every half second for a reading to fall inside it."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,7 @@ class RunSpec:
     cpus: str
     pacing: Pacing
     frames: int
+    footprint_s: float = 2.0
 
     @property
     def label(self) -> str:

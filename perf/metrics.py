@@ -65,6 +65,10 @@ class RunMetrics:
     notes: list[str] = field(default_factory=list)
     footprint_mb: float | None = None
     """Distinct resident pages of the pipeline's processes (root only; see ``procfs``)."""
+    footprint_pss_mb: float | None = None
+    footprint_rss_mb: float | None = None
+    """PSS and RSS totals of the same processes read with the footprint's page frames (``pss_total_mb``
+    and ``rss_total_mb`` are the last readings of the steady part, a tick or more away from it)."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -124,6 +128,9 @@ def measure(result: RunResult) -> RunMetrics:
     pss = {k: m.pss_kb / MB for k, m in mem.items()}
     rss = {k: m.rss_kb / MB for k, m in mem.items()}
 
+    footprint = result.samples.footprint_in(first, last)
+    fp_kb, fp_memory = footprint.total(in_process) if footprint is not None else (None, None)
+
     frames_out = len(result.records)
     drops = result.frames_in - frames_out
     start = result.started_ns
@@ -140,5 +147,7 @@ def measure(result: RunResult) -> RunMetrics:
         first_wire_s=(result.first_wire_ns - start) / 1e9 if result.first_wire_ns else None,
         live_s=(result.live_ns - start) / 1e9 if result.live_ns else None,
         steady_frames=len(steady), notes=notes,
-        footprint_mb=None if (fp := result.samples.footprint_in(first, last, in_process)) is None else fp / 1024,
+        footprint_mb=None if fp_kb is None else fp_kb / MB,
+        footprint_pss_mb=None if fp_memory is None else fp_memory.pss_kb / MB,
+        footprint_rss_mb=None if fp_memory is None else fp_memory.rss_kb / MB,
     )

@@ -12,6 +12,16 @@ pipeline measures 25-30 MB less PSS on a busy machine than on an idle one. The f
 that does not move: the number of distinct physical pages resident in the pipeline's processes, from
 ``/proc/PID/pagemap``, so a page shared by two stages counts once and one shared with an outsider
 counts in full. Page frame numbers need root; without it there is no footprint.
+
+A footprint is compared with the PSS and RSS of the same processes, and those must be read with it:
+a process's memory changes between two readings a fraction of a second apart (a stage growing by tens
+of MB while it starts, a buffer freed), and the footprint of one moment set against the RSS of another
+can exceed it. ``snapshot`` reads a process's PSS, RSS and page frames together: smaps, then pagemap
+of the mappings smaps found resident, then the RSS once more, read again until it did not change in
+between. For the same processes, then, PSS <= footprint <= RSS + one page: a page mapped by k of them
+and m processes in all gives k/m of itself to their PSS, all of itself to the footprint and k times
+itself to their RSS; the page is the shared zero page, which pagemap shows present and smaps does not
+count.
 """
 
 from __future__ import annotations
@@ -106,38 +116,78 @@ def memory(pid: int) -> Memory | None:
     return Memory(pss_kb=values["Pss"], rss_kb=values["Rss"])
 
 
-def _resident_ranges(pid: int) -> list[tuple[int, int]]:
-    """(start, end) addresses of the mappings of ``pid`` that have pages resident (Rss > 0)."""
+@dataclass(frozen=True)
+class Snapshot:
+    """A process's memory and its resident page frames, read together (see ``snapshot``)."""
+
+    memory: Memory
+    frames: np.ndarray
+
+
+def _smaps(pid: int) -> tuple[list[tuple[int, int]], Memory]:
+    """The mappings of ``pid`` with pages resident (Rss > 0), and its PSS and RSS summed over the same
+    reading of ``/proc/PID/smaps``."""
     ranges: list[tuple[int, int]] = []
     current: tuple[int, int] | None = None
+    pss = rss = 0
     with (PROC / str(pid) / "smaps").open() as smaps:
         for line in smaps:
             head = line.split(" ", 1)[0]
             if "-" in head and not head.endswith(":"):
                 start, end = head.split("-")
                 current = (int(start, 16), int(end, 16))
-            elif head == "Rss:" and current is not None and int(line.split()[1]) > 0:
-                ranges.append(current)
-    return ranges
+            elif head == "Rss:":
+                kb = int(line.split()[1])
+                rss += kb
+                if kb > 0 and current is not None:
+                    ranges.append(current)
+            elif head == "Pss:":
+                pss += int(line.split()[1])
+    return ranges, Memory(pss_kb=pss, rss_kb=rss)
 
 
-def resident_frames(pid: int) -> np.ndarray | None:
-    """Physical page frame numbers resident in ``pid``; None if gone or not readable (needs root)."""
+def _frames(pid: int, ranges: list[tuple[int, int]]) -> np.ndarray:
+    """Physical page frame numbers of the pages present in ``ranges`` of ``pid``; OSError if gone."""
     chunks = []
-    try:
-        ranges = _resident_ranges(pid)
-        fd = os.open(PROC / str(pid) / "pagemap", os.O_RDONLY)
-    except OSError:
-        return None
+    fd = os.open(PROC / str(pid) / "pagemap", os.O_RDONLY)
     try:
         for start, end in ranges:
             entries = np.frombuffer(os.pread(fd, (end - start) // PAGE * 8, start // PAGE * 8), np.uint64)
             chunks.append(entries[(entries & _PRESENT) != 0] & _PFN_MASK)
-    except OSError:
-        return None
     finally:
         os.close(fd)
-    frames = np.concatenate(chunks) if chunks else np.zeros(0, np.uint64)
+    return np.concatenate(chunks) if chunks else np.zeros(0, np.uint64)
+
+
+SNAPSHOT_TRIES = 5
+
+
+def snapshot(pid: int, tries: int = SNAPSHOT_TRIES) -> Snapshot | None:
+    """PSS, RSS and resident page frames of ``pid`` from one moment: smaps (PSS, RSS, the resident
+    mappings), then pagemap of those mappings, then the RSS again; a reading whose RSS changed in between
+    is read again, up to ``tries`` times. None if gone, not readable (needs root), or never still."""
+    for _ in range(tries):
+        try:
+            ranges, before = _smaps(pid)
+            frames = _frames(pid, ranges)
+        except OSError:
+            return None
+        if frames.size and not frames.any():
+            return None  # not root: the kernel hides the frame numbers as zeros
+        after = memory(pid)
+        if after is None:
+            return None
+        if after.rss_kb == before.rss_kb:
+            return Snapshot(before, frames)
+    return None
+
+
+def resident_frames(pid: int) -> np.ndarray | None:
+    """Physical page frame numbers resident in ``pid``; None if gone or not readable (needs root)."""
+    try:
+        frames = _frames(pid, _smaps(pid)[0])
+    except OSError:
+        return None
     if frames.size and not frames.any():
         return None  # not root: the kernel hides the frame numbers as zeros
     return frames

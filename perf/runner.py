@@ -133,7 +133,7 @@ def run_single(spec: RunSpec, folder: Path) -> RunResult:
     argv = run_command("--vehicle", f"perf{uuid.uuid4().hex[:8]}", "--router", f"tcp/127.0.0.1:{free_port()}",
                        "--trace", str(trace), *_source_flags(spec), *mode)
     port = DrainedPty()
-    sampler = Sampler()
+    sampler = Sampler(spec.footprint_s)
     try:
         launch = Launch(_pinned(spec.cpus, [*argv, *_serial_flags(port)]), folder)
         sampler.watch("single", launch.pid)
@@ -156,7 +156,7 @@ def run_two_boards(spec: RunSpec, folder: Path, lab: TwoBoardLab) -> RunResult:
         return _pinned(spec.cpus, lab.board(name).wrap(argv))
 
     port = DrainedPty()
-    sampler = Sampler()
+    sampler = Sampler(spec.footprint_s)
     board_a: Launch | None = None
     board_b = Launch(board_argv("B", "--trace", str(trace), *_serial_flags(port)), folder / "B")
     try:

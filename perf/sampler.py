@@ -5,9 +5,12 @@ the frames decided between them; memory is each process's last reading inside th
 run, so every buffer and cache is at its working size, and before any process starts to shut down).
 A process is also read as soon as it is first seen, so even a short-lived one has a reading. The
 footprint (distinct resident pages of all the processes, see ``procfs``) costs about 25 ms a process,
-so it is read every two seconds only, once for both totals (with and without the launchers), and
-only as root; a reading counts only once every process the run has is in it (board A starts after
-board B is live).
+so it is read every two seconds only (half a second in a quick run, ``Lengths.footprint_s``), once for
+both totals (with and without the launchers), and only as root; a reading counts only once every
+process the run has is in it (board A starts after board B is live). Each footprint reading carries the
+PSS and RSS of its processes read with their page frames (``procfs.snapshot``), not the twice-a-second
+readings, which are a tick or more away from it: only figures of the same moment can be set against
+each other.
 """
 
 from __future__ import annotations
@@ -24,14 +27,13 @@ from lanepilot.perf.procfs import (
     distinct_kb,
     memory,
     pipeline_processes,
-    resident_frames,
+    snapshot,
 )
 
 CPU_PERIOD_S = 0.25
 """Reading every thread's schedstat of a dozen processes costs the suite CPU on the cores it measures;
 four times a second is plenty, since frames are counted between the exact sample times."""
 MEMORY_EVERY = 2
-FOOTPRINT_EVERY = 8
 
 
 @dataclass
@@ -40,24 +42,39 @@ class CpuSample:
     cpu: dict[str, float]
 
 
+@dataclass(frozen=True)
+class FootprintReading:
+    t_ns: int
+    memory: dict[str, Memory]
+    """Process -> its PSS and RSS, read with its page frames."""
+    everything_kb: int
+    """Distinct resident pages of all the processes, launchers included."""
+    stages_kb: int
+    """The same without the launchers."""
+
+    def total(self, in_process: bool) -> tuple[int, Memory]:
+        """The footprint and the summed PSS and RSS of the same processes: all of them in process,
+        without the launchers otherwise."""
+        counted = [m for key, m in self.memory.items() if in_process or not key.startswith(LAUNCHER)]
+        return (self.everything_kb if in_process else self.stages_kb,
+                Memory(pss_kb=sum(m.pss_kb for m in counted), rss_kb=sum(m.rss_kb for m in counted)))
+
+
 @dataclass
 class Samples:
     cpu: list[CpuSample] = field(default_factory=list)
     memory: dict[str, list[tuple[int, Memory]]] = field(default_factory=dict)
     """Process -> (time, reading), oldest first."""
     pids: dict[str, int] = field(default_factory=dict)
-    footprint: list[tuple[int, frozenset[str], int, int | None]] = field(default_factory=list)
-    """(time, processes read, kB of all of them, kB without the launchers), oldest first."""
+    footprint: list[FootprintReading] = field(default_factory=list)
+    """Oldest first."""
 
-    def footprint_in(self, start_ns: int, end_ns: int, in_process: bool) -> int | None:
+    def footprint_in(self, start_ns: int, end_ns: int) -> FootprintReading | None:
         """The latest footprint read in the steady part (between the two times) that read every process
-        with a memory reading by its end; the launchers count only when they are the pipeline."""
+        with a memory reading by its end."""
         present = set(self.memory_at(end_ns))
-        before = [(everything, stages) for t, keys, everything, stages in self.footprint
-                  if start_ns <= t <= end_ns and keys >= present]
-        if not before:
-            return None
-        return before[-1][0] if in_process else before[-1][1]
+        inside = [f for f in self.footprint if start_ns <= f.t_ns <= end_ns and set(f.memory) >= present]
+        return inside[-1] if inside else None
 
     def memory_at(self, t_ns: int) -> dict[str, Memory]:
         """Each process's latest reading taken no later than ``t_ns``."""
@@ -77,7 +94,8 @@ def process_key(role: str, board: str) -> str:
 
 
 class Sampler:
-    def __init__(self) -> None:
+    def __init__(self, footprint_s: float = 2.0) -> None:
+        self.footprint_every = max(1, round(footprint_s / CPU_PERIOD_S))
         self.samples = Samples()
         self._launchers: dict[str, int] = {}
         self._stop = threading.Event()
@@ -111,17 +129,19 @@ class Sampler:
             for key, pid in processes.items():
                 if (tick % MEMORY_EVERY == 0 or key not in self.samples.memory) and (m := memory(pid)) is not None:
                     self.samples.memory.setdefault(key, []).append((now, m))
-            if tick % FOOTPRINT_EVERY == FOOTPRINT_EVERY - 1 and self._root:
+            if tick % self.footprint_every == self.footprint_every - 1 and self._root:
                 self._read_footprint(now, processes)
             tick += 1
 
     def _read_footprint(self, now: int, processes: dict[str, int]) -> None:
-        frames = {key: resident_frames(pid) for key, pid in processes.items()}
-        if not frames or any(f is None for f in frames.values()):
+        read = {key: snapshot(pid) for key, pid in processes.items()}
+        snaps = {key: s for key, s in read.items() if s is not None}
+        if not snaps or len(snaps) < len(read):
             return
-        everything = distinct_kb(f for f in frames.values() if f is not None)
-        stages = distinct_kb(f for key, f in frames.items() if f is not None and not key.startswith(LAUNCHER))
-        self.samples.footprint.append((now, frozenset(processes), everything, stages))
+        everything = distinct_kb(s.frames for s in snaps.values())
+        stages = distinct_kb(s.frames for key, s in snaps.items() if not key.startswith(LAUNCHER))
+        self.samples.footprint.append(
+            FootprintReading(now, {key: s.memory for key, s in snaps.items()}, everything, stages))
 
     def close(self) -> Samples:
         self._stop.set()

@@ -79,7 +79,7 @@ def run_suite(configs: list[Configuration], pinnings: list[str], lengths: Length
                 for pacing in PACINGS:
                     for config in configs:
                         done += 1
-                        spec = RunSpec(config, pinning, pacing, lengths.frames(pacing))
+                        spec = RunSpec(config, pinning, pacing, lengths.frames(pacing), lengths.footprint_s)
                         log.info("[%d/%d] %s: %d frames, %s, taskset -c %s", done, total, config.name, spec.frames,
                                  "unpaced" if pacing.fps is None else f"{pacing.fps:g} fps", pinning)
                         metrics = _one(spec, Path(scratch) / spec.label, lab, result)

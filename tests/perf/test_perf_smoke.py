@@ -1,12 +1,14 @@
 """A short run of the perf suite: every measurement of every configuration runs and its numbers are sane.
 
 Sane, never fast: p50 <= p99 <= max, drops = frames in - frames out, a PSS for every stage process and
-the hub, throughput above zero everywhere. No timing bound, so a loaded machine cannot fail it.
+the hub, throughput above zero everywhere, and (as root) PSS <= footprint <= RSS for the PSS and RSS
+read with the footprint. No timing bound, so a loaded machine cannot fail it.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -15,11 +17,14 @@ from typing import Any
 import pytest
 
 from lanepilot.perf.netns import unavailable
+from lanepilot.perf.procfs import PAGE
 
 pytestmark = pytest.mark.slow
 
 STAGES = {"capture", "preprocess", "hough", "tracking", "serial"}
 PACINGS = {"max", "30fps", "90fps"}
+ZERO_PAGE_MB = PAGE / 2**20
+"""pagemap shows the shared zero page present, smaps does not count it: the footprint's one page over RSS."""
 
 
 def _pipeline_processes(config: str) -> set[str]:
@@ -42,6 +47,7 @@ def _suite(tmp_path: Path, configs: str) -> dict[str, Any]:
 def _check_sane(data: dict[str, Any], expected: set[str]) -> None:
     runs = data["runs"]["0,1"]
     assert set(runs) == expected | {"in-process"}
+    footprints = 0
     for config, by_pacing in runs.items():
         assert set(by_pacing) == PACINGS, config
         for pacing, m in by_pacing.items():
@@ -55,11 +61,14 @@ def _check_sane(data: dict[str, Any], expected: set[str]) -> None:
             processes = _pipeline_processes(config)
             assert processes <= set(m["pss_mb"]), where
             assert all(m["pss_mb"][p] > 0 for p in processes), where
-            if m["footprint_mb"] is not None:  # pages counted once: at least their PSS, at most their RSS
-                assert m["pss_total_mb"] - 1 <= m["footprint_mb"] <= m["rss_total_mb"] + 1, where
+            if m["footprint_mb"] is not None:  # pages counted once: at least their PSS, at most their RSS,
+                footprints += 1                  # both read with the footprint's page frames
+                assert m["footprint_pss_mb"] <= m["footprint_mb"] <= m["footprint_rss_mb"] + ZERO_PAGE_MB, where
         assert by_pacing["30fps"]["cpu_ms_per_frame"] > 0, config
         if config != "in-process":
             assert set(by_pacing["30fps"]["bytes_per_msg"]) >= {"frames", "edges", "lanes", "steering"}, config
+    if os.geteuid() == 0:
+        assert footprints > 0, "no run had a footprint in its steady part: the check above never ran"
     for config in expected:
         derived = data["derived"]["0,1"][config]
         assert derived["throughput_ratio"] > 0, config
