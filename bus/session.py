@@ -31,6 +31,9 @@ from typing import Any
 
 import zenoh
 
+from lanepilot.bus.topics import EDGES, FRAMES, KEY_ROOT, alive_key, stats_key
+from lanepilot.processes import stages_for
+
 TOPOLOGIES = ("router", "peer")
 
 
@@ -61,7 +64,7 @@ class BusConfig:
     tls_cert: str = ""
     tls_key: str = ""
     access_control: bool = True
-    """With TLS on: only board B's certificate (and local stages) may publish commands."""
+    """With TLS on: only board B's certificate (and local stages) may publish commands (``access_control_dict``)."""
 
     def __post_init__(self) -> None:
         if self.topology not in TOPOLOGIES:
@@ -149,18 +152,41 @@ def tls_dict(bus: BusConfig, listen: bool) -> dict[str, Any]:
 
 _ALL = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token",
         "declare_liveliness_subscriber", "liveliness_query"]
-_WATCH = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"]
+_READ = ["declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query"]
+"""What a watching remote sends: it subscribes and asks, nothing it sends can change anything."""
+
+PARAMS_ROOT = f"{KEY_ROOT}/*/params"
+"""``lanepilot/<vehicle>/params/<stage>`` (see ``lanepilot.paramserver``): a stage's live parameters."""
+
+
+def board_a_publishes() -> list[str]:
+    """The keys board A's stages put that board B reads: edges for hough; frames for the web view's renderer
+    and the recorder when they run on board B (Zenoh sends frames over the link only while one of them
+    subscribes); and the stats reports of board A's own stages, for the status line and ``lanepilot top``."""
+    keys = [FRAMES.key("*"), EDGES.key("*")]
+    keys += [stats_key("*", p.name) for p in stages_for("A")]
+    return keys
 
 
 def access_control_dict() -> dict[str, Any]:
     """Who may do what on a board's hub, by the certificate common names of ``lanepilot certs``.
 
-    Default deny. Local stages (on loopback) and board B may do anything. Board A may publish frames,
-    edges, its stats and liveliness, and watch everything; it may not publish lanes, steering, control
-    or decisions. A viewer may watch everything and set parameters, never publish commands. Rules are
-    ingress rules (what a remote may send us); everything we send out is allowed.
+    Default deny. Rules are ingress rules (what a remote may send us); everything we send out is allowed.
+
+    - ``local`` (anything on loopback: the board's own stages and tools) and ``board-b`` may do anything.
+    - ``board-a`` may read everything (subscribe, query, liveliness); put only frames, edges and the stats
+      of its own stages (capture, preprocess); hold the liveliness tokens of those stages; and serve their
+      parameters: declare the queryable ``params/<stage>``, reply to it, and put ``params/<stage>/result``,
+      the answer to a change, so ``lanepilot param`` on board B reads and sets board A's values. It may
+      never put on any stage's ``params/<stage>/set``, nor on lanes, steering, control, decisions or
+      telemetry, nor serve or hold tokens of board B's stages.
+    - ``viewer`` may only read: subscribe, query, liveliness subscriber and query. No put, no token, no
+      queryable.
+    - ``tuner`` (a laptop that tunes) may read like the viewer and put on ``params/**``: it changes any
+      stage's parameters, board A's and the firmware's PID gains included, and never steers or controls.
     """
-    root = "lanepilot/**"
+    root = f"{KEY_ROOT}/**"
+    own = [p.name for p in stages_for("A")]
     return {
         "enabled": True,
         "default_permission": "deny",
@@ -169,27 +195,31 @@ def access_control_dict() -> dict[str, Any]:
              "key_exprs": [root]},
             {"id": "send-to-remotes", "permission": "allow", "flows": ["egress"], "messages": _ALL,
              "key_exprs": [root]},
-            {"id": "watch", "permission": "allow", "flows": ["ingress"], "messages": _WATCH, "key_exprs": [root]},
+            {"id": "read", "permission": "allow", "flows": ["ingress"], "messages": _READ, "key_exprs": [root]},
             {"id": "board-a-publish", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
-             "key_exprs": ["lanepilot/*/camera/frame", "lanepilot/*/preprocess/edges", "lanepilot/*/stats/*"]},
+             "key_exprs": board_a_publishes()},
             {"id": "board-a-alive", "permission": "allow", "flows": ["ingress"], "messages": ["liveliness_token"],
-             "key_exprs": ["lanepilot/*/alive/*"]},
-            {"id": "board-a-params", "permission": "allow", "flows": ["ingress"], "messages": ["put", "reply"],
-             "key_exprs": ["lanepilot/*/params/**"]},
-            {"id": "viewer-params", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
-             "key_exprs": ["lanepilot/*/params/**"]},
+             "key_exprs": [alive_key("*", stage) for stage in own]},
+            {"id": "board-a-serve-params", "permission": "allow", "flows": ["ingress"],
+             "messages": ["declare_queryable", "reply"], "key_exprs": [f"{PARAMS_ROOT}/{stage}" for stage in own]},
+            {"id": "board-a-param-results", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+             "key_exprs": [f"{PARAMS_ROOT}/{stage}/result" for stage in own]},
+            {"id": "tune", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+             "key_exprs": [f"{PARAMS_ROOT}/**"]},
         ],
         "subjects": [
             {"id": "local", "interfaces": ["lo"]},
             {"id": "board-b", "cert_common_names": ["lanepilot-board-b"]},
             {"id": "board-a", "cert_common_names": ["lanepilot-board-a"]},
             {"id": "viewer", "cert_common_names": ["lanepilot-viewer"]},
+            {"id": "tuner", "cert_common_names": ["lanepilot-tuner"]},
         ],
         "policies": [
             {"rules": ["everything"], "subjects": ["local", "board-b"]},
-            {"rules": ["send-to-remotes", "watch", "board-a-publish", "board-a-alive", "board-a-params"],
-             "subjects": ["board-a"]},
-            {"rules": ["send-to-remotes", "watch", "viewer-params"], "subjects": ["viewer"]},
+            {"rules": ["send-to-remotes", "read", "board-a-publish", "board-a-alive", "board-a-serve-params",
+                       "board-a-param-results"], "subjects": ["board-a"]},
+            {"rules": ["send-to-remotes", "read"], "subjects": ["viewer"]},
+            {"rules": ["send-to-remotes", "read", "tune"], "subjects": ["tuner"]},
         ],
     }
 

@@ -1,9 +1,17 @@
 """``lanepilot certs``: a small CA and one certificate per role, for mutual TLS between boards.
 
-Roles are the certificate common names the Zenoh access-control config matches on: board A may publish
-frames and edges only; board B runs the command path; a viewer may watch and set parameters but never
-publish commands. Board B's certificate also names the hosts it is reached by (subject alt names), so
-board A can verify it is talking to the real board B.
+Roles are the certificate common names the hubs' access control matches on (``access_control_dict`` in
+``lanepilot.bus.session`` has the rules):
+
+- ``board-a``: publishes frames, edges and its stages' stats and liveliness, and serves the parameters of its
+  own stages (capture, preprocess); never commands, never anyone's parameter changes;
+- ``board-b``: runs the command path, may do anything;
+- ``viewer``: a laptop that watches (web view, ``lanepilot top``, ``param get``); only reads, never puts;
+- ``tuner``: a laptop that tunes; reads like the viewer and changes parameters (``params/**``, the firmware's
+  PID gains included), never steers or controls.
+
+Board B's certificate also names the hosts it is reached by (subject alt names), so board A and the
+laptops can verify they are talking to the real board B.
 """
 
 from __future__ import annotations
@@ -21,7 +29,7 @@ from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 log = logging.getLogger(__name__)
 
-ROLES = ("board-a", "board-b", "viewer")
+ROLES = ("board-a", "board-b", "viewer", "tuner")
 CA_NAME = "lanepilot-ca"
 VALID_DAYS = 3650
 
@@ -65,7 +73,8 @@ def _alt_name(host: str) -> x509.GeneralName:
 def make_certs(out_dir: Path, board_b_hosts: list[str], viewer_hosts: list[str] | None = None) -> list[Path]:
     """Write ca.pem/ca.key plus a cert and key per role; existing files are replaced (a new CA each time).
 
-    ca.key stays on the machine that made the certificates, never on a board.
+    ``viewer_hosts`` (``--viewer-host``) are the laptops' names, put in both the viewer's and the tuner's
+    certificate. ca.key stays on the machine that made the certificates, never on a board.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     now = datetime.datetime.now(datetime.UTC)
@@ -85,8 +94,8 @@ def make_certs(out_dir: Path, board_b_hosts: list[str], viewer_hosts: list[str] 
     written = [ca_file(out_dir), out_dir / "ca.key"]
     written[0].write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
     _write_key(written[1], ca_key)
-    hosts = {"board-a": ["localhost"], "board-b": [*board_b_hosts, "localhost"],
-             "viewer": [*(viewer_hosts or []), "localhost"]}
+    laptops = [*(viewer_hosts or []), "localhost"]
+    hosts = {"board-a": ["localhost"], "board-b": [*board_b_hosts, "localhost"], "viewer": laptops, "tuner": laptops}
     for role in ROLES:
         key = ec.generate_private_key(ec.SECP256R1())
         cert = (

@@ -23,3 +23,13 @@ def test_roles_are_signed_by_the_ca_and_named(tmp_path: Path) -> None:
     names = board_b.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     assert "board-b.local" in names.get_values_for_type(x509.DNSName)
     assert [str(ip) for ip in names.get_values_for_type(x509.IPAddress)] == ["10.0.0.2"]
+
+
+def test_every_role_of_the_access_control_gets_a_certificate(tmp_path: Path) -> None:
+    written = {p.name for p in make_certs(tmp_path, ["board-b.local"], ["laptop.local"])}
+    assert ROLES == ("board-a", "board-b", "viewer", "tuner")
+    assert written == {"ca.pem", "ca.key", *(f"{r}.{ext}" for r in ROLES for ext in ("pem", "key"))}
+    for role in ("viewer", "tuner"):
+        cert = x509.load_pem_x509_certificate(role_files(tmp_path, role).cert.read_bytes())
+        names = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
+        assert names.get_values_for_type(x509.DNSName) == ["laptop.local", "localhost"], role
