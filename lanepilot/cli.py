@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     certs.set_defaults(func=cmd_certs)
 
     try:
-        from lanepilot.firmware_tool import register
+        from lanepilot.firmware_cli import register
     except ImportError:
         pass
     else:

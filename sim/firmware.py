@@ -20,7 +20,8 @@ import itertools
 import logging
 from pathlib import Path
 
-from lanepilot.firmware_tool import HostCore, build_host_lib, default_build_dir, firmware_dir
+from lanepilot.firmware.hostlib import HostCore
+from lanepilot.firmware.toolchain import build_host_lib, default_build_dir, firmware_dir
 from lanepilot.stages.serial.protocol import Encoder
 
 log = logging.getLogger(__name__)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot import firmware_tool
+from lanepilot.firmware import toolchain
 
 
 @pytest.fixture(scope="session")
@@ -28,7 +28,7 @@ def avr_elf(fw_build_root: Path) -> Path:
             pytest.skip(f"{tool} not installed (see firmware/apt-packages.txt)")
     if not Path("/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h").exists():
         pytest.skip("Debian's Arduino core (arduino-core-avr) not installed")
-    hex_path = firmware_tool.build(fw_build_root)
+    hex_path = toolchain.build(fw_build_root)
     return hex_path.with_suffix(".elf")
 
 
@@ -39,4 +39,4 @@ def sim_bin(fw_build_root: Path) -> Path:
         pytest.skip("gcc/make not installed")
     if not Path("/usr/include/simavr/sim_avr.h").exists():
         pytest.skip("simavr headers not installed (libsimavr-dev)")
-    return firmware_tool.build_sim(fw_build_root)
+    return toolchain.build_sim(fw_build_root)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot import firmware_tool
+from lanepilot.firmware import toolchain
 
 log = logging.getLogger(__name__)
 
@@ -22,7 +22,7 @@ def test_host_unit_tests_pass(tmp_path: Path) -> None:
         if shutil.which(tool) is None:
             pytest.skip(f"{tool} not installed")
     proc = subprocess.run(
-        ["make", "-C", str(firmware_tool.firmware_dir()), "host-test", f"BUILD={tmp_path}"],
+        ["make", "-C", str(toolchain.firmware_dir()), "host-test", f"BUILD={tmp_path}"],
         capture_output=True, text=True, check=False, timeout=600,
     )
     summary = re.search(r"^(\d+) passed, (\d+) failed$", proc.stdout, re.MULTILINE)
@@ -37,7 +37,7 @@ def test_host_unit_tests_pass(tmp_path: Path) -> None:
 def test_avr_build_fits_the_uno(avr_elf: Path) -> None:
     """The sketch links for atmega328p, and its flash and static RAM stay inside the Uno's limits."""
     out = avr_elf.parent.parent
-    size = firmware_tool.read_size(out)
+    size = toolchain.read_size(out)
     log.info("AVR build: %s", size)
     assert size.flash_max == 32256 and size.ram_max == 2048
     assert 0 < size.flash <= size.flash_max
@@ -49,18 +49,18 @@ def test_avr_build_fits_the_uno(avr_elf: Path) -> None:
 
 def test_avr_build_paper_default(avr_elf: Path, tmp_path: Path) -> None:
     """The build-time switch to the paper's format also builds."""
-    hex_path = firmware_tool.build(tmp_path, protocol="paper")
+    hex_path = toolchain.build(tmp_path, protocol="paper")
     assert hex_path.exists()
 
 
 def test_package_data_globs_are_enough_to_build(tmp_path: Path) -> None:
     """An install ships only PACKAGE_DATA (no symlink, no build/): every make target must still work."""
     # Read from the file, so this works before the install maps lanepilot.firmware as a package.
-    package_data = runpy.run_path(str(firmware_tool.firmware_dir() / "__init__.py"))["PACKAGE_DATA"]
+    package_data = runpy.run_path(str(toolchain.firmware_dir() / "__init__.py"))["PACKAGE_DATA"]
     for tool in ("make", "avr-gcc", "g++"):
         if shutil.which(tool) is None:
             pytest.skip(f"{tool} not installed")
-    src = firmware_tool.firmware_dir()
+    src = toolchain.firmware_dir()
     dst = tmp_path / "firmware"
     for pattern in package_data:
         matches = [p for p in src.glob(pattern) if p.is_file()]

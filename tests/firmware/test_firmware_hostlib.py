@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.firmware_tool import HostCore, build_host_lib
+from lanepilot.firmware.hostlib import HostCore
+from lanepilot.firmware.toolchain import build_host_lib
 
 
 def _frame(seq: int, v: int) -> bytes:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.firmware_tool import MotorSample, SimProcess
+from lanepilot.firmware.simavr import MotorSample, SimProcess
 
 log = logging.getLogger(__name__)
 

@@ -9,20 +9,21 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot import firmware_tool
+from lanepilot import firmware_cli
+from lanepilot.firmware import toolchain
 
 
 def test_flash_command_for_uno(tmp_path: Path) -> None:
     """The avrdude line the Arduino IDE uses for an Uno with optiboot."""
     hex_path = tmp_path / "fw.hex"
-    assert firmware_tool.flash_command("/dev/ttyACM0", hex_path) == [
+    assert toolchain.flash_command("/dev/ttyACM0", hex_path) == [
         "avrdude", "-p", "atmega328p", "-c", "arduino", "-P", "/dev/ttyACM0", "-b", "115200", "-D",
         "-U", f"flash:w:{hex_path}:i",
     ]
 
 
 def test_flash_command_options(tmp_path: Path) -> None:
-    cmd = firmware_tool.flash_command(
+    cmd = toolchain.flash_command(
         "/dev/ttyUSB1", tmp_path / "a.hex", avrdude="/opt/avrdude", baud=57600,
         config=Path("/etc/avrdude.conf"), verbose=True,
     )
@@ -34,34 +35,34 @@ def test_flash_command_options(tmp_path: Path) -> None:
 def test_flash_command_rejects_colon_in_path() -> None:
     """avrdude splits -U on ':'; such a path would silently mean something else."""
     with pytest.raises(ValueError):
-        firmware_tool.flash_command("/dev/ttyACM0", Path("/tmp/a:b.hex"))
+        toolchain.flash_command("/dev/ttyACM0", Path("/tmp/a:b.hex"))
 
 
 def test_flash_dry_run_runs_nothing(tmp_path: Path) -> None:
     hex_path = tmp_path / "fw.hex"
     hex_path.write_text(":00000001FF\n")
-    cmd = firmware_tool.flash("/dev/ttyACM0", hex_path, dry_run=True)
+    cmd = toolchain.flash("/dev/ttyACM0", hex_path, dry_run=True)
     assert cmd[-1] == f"flash:w:{hex_path}:i"
 
 
 def test_flash_missing_image_is_one_line(tmp_path: Path) -> None:
-    with pytest.raises(firmware_tool.FirmwareError) as err:
-        firmware_tool.flash("/dev/ttyACM0", tmp_path / "missing.hex")
+    with pytest.raises(toolchain.FirmwareError) as err:
+        toolchain.flash("/dev/ttyACM0", tmp_path / "missing.hex")
     assert "\n" not in str(err.value)
 
 
 def test_build_without_avr_gcc_is_one_clear_line(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     real_which = shutil.which
     monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None if name == "avr-gcc" else real_which(name))
-    with pytest.raises(firmware_tool.FirmwareError) as err:
-        firmware_tool.build(tmp_path)
+    with pytest.raises(toolchain.FirmwareError) as err:
+        toolchain.build(tmp_path)
     msg = str(err.value)
     assert "avr-gcc" in msg and "apt-packages.txt" in msg and "\n" not in msg
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="lanepilot")
-    firmware_tool.register(parser.add_subparsers(dest="command", required=True))
+    firmware_cli.register(parser.add_subparsers(dest="command", required=True))
     return parser.parse_args(argv)
 
 
@@ -79,7 +80,7 @@ def test_cli_build_error_exit_code(monkeypatch: pytest.MonkeyPatch, caplog: pyte
     real_which = shutil.which
     monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None if name == "avr-gcc" else real_which(name))
     args = _parse(["firmware", "build"])
-    with caplog.at_level(logging.ERROR, logger="lanepilot.firmware_tool"):
+    with caplog.at_level(logging.ERROR, logger="lanepilot.firmware_cli"):
         assert args.func(args) == 1
     errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
     assert len(errors) == 1 and "avr-gcc" in errors[0].getMessage()
@@ -94,7 +95,7 @@ def test_cli_flash_dry_run(tmp_path: Path) -> None:
 
 def test_firmware_sources_are_findable() -> None:
     """The build needs the Makefile and sources next to the module, in a checkout or an install."""
-    fw = firmware_tool.firmware_dir()
+    fw = toolchain.firmware_dir()
     for rel in ("Makefile", "src/lp_protocol.h", "src/lp_config.h", "lanepilot_fw/lanepilot_fw.ino",
                 "sim/lp_sim.c", "PROTOCOL.md"):
         assert (fw / rel).is_file(), rel

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.firmware_tool import MotorSample, SimProcess
+from lanepilot.firmware.simavr import MotorSample, SimProcess
 from lanepilot.stages.serial.protocol import Encoder
 from tests.pipeline import Run
 
