@@ -26,12 +26,13 @@ through /dev/shm without the publisher having to allocate SHM buffers itself.
 from __future__ import annotations
 
 import json
+import socket
 from dataclasses import dataclass, field
 from typing import Any
 
 import zenoh
 
-from lanepilot.bus.topics import EDGES, FRAMES, KEY_ROOT, alive_key, stats_key
+from lanepilot.bus.topics import EDGES, FRAMES, KEY_ROOT, TOPICS, Delivery, alive_key, stats_key
 from lanepilot.processes import stages_for
 
 TOPOLOGIES = ("router", "peer")
@@ -133,7 +134,45 @@ def hub_config_dict(bus: BusConfig) -> dict[str, Any]:
         conf["transport"]["link"]["tls"] = tls_dict(bus, listen=True)
         if bus.access_control:
             conf["access_control"] = access_control_dict()
+    if overwrites := remote_link_qos(bus):
+        conf["qos"] = {"network": overwrites}
     return conf
+
+
+def command_keys() -> list[str]:
+    """Key expressions of every COMMAND topic (steering, control), from the topic table."""
+    return [t.key("*") for t in TOPICS.values() if t.delivery is Delivery.COMMAND]
+
+
+def remote_link_qos(bus: BusConfig) -> list[dict[str, Any]]:
+    """``qos.network`` overwrites of a two-board hub: commands it sends over a remote link are downgraded
+    from block to drop.
+
+    Commands are published with congestion control ``block`` so that no local subscriber ever misses one.
+    But the hub forwards a message to every subscriber from the one task that reads the publisher's link:
+    if it blocked on a full link towards the other board or a laptop, it would stop relaying the same
+    stage's commands to the local serial stage too, and the car would go blind for as long as the remote
+    link stays stuck (Zenoh closes a link blocked for 5 s). So on the egress of remote links, steering and
+    control are ``drop``: a command that finds the link's queue full waits at most Zenoh's
+    ``wait_before_drop`` (1 ms) and is dropped, the next one 33 ms later replaces it, and local delivery
+    keeps its ``block``. Remote links are told apart from loopback by protocol: ``link_endpoint``'s
+    (``tls``, ``quic``), which local stages never use. A ``tcp/`` link (a trusted LAN without TLS) uses the
+    same protocol as the stages, so there every interface but loopback that exists when the hub starts is
+    named instead; an interface that appears later is not covered.
+    """
+    if not bus.link_endpoint:
+        return []
+    item: dict[str, Any] = {"id": "commands-drop-on-remote-links", "messages": ["put"], "key_exprs": command_keys(),
+                            "overwrite": {"congestion_control": "drop"}, "flows": ["egress"]}
+    protocol = bus.link_endpoint.split("/", 1)[0]
+    if protocol == "tcp":
+        interfaces = sorted(name for _, name in socket.if_nameindex() if name != "lo")
+        if not interfaces:
+            return []
+        item["interfaces"] = interfaces
+    else:
+        item["link_protocols"] = [protocol]
+    return [item]
 
 
 def tls_dict(bus: BusConfig, listen: bool) -> dict[str, Any]:

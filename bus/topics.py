@@ -29,9 +29,12 @@ class Delivery(Enum):
     """How a topic behaves under congestion.
 
     LATEST: frames and per-frame products. Drop when congested; a slow consumer sees the newest only.
-    COMMAND: small control messages. Express (no batching) and reliable; blocking is allowed toward
-    local subscribers only (a remote link is downgraded to drop at the router, see deploy configs), so
-    a slow remote link never stalls tracking.
+    COMMAND: small control messages. Express (no batching), reliable, and published with congestion
+    control "block", so no local subscriber misses one. Blocking stays local: a two-board hub downgrades
+    the commands it sends over a remote link (to the other board or a laptop) to "drop", with a Zenoh
+    ``qos.network`` overwrite (``remote_link_qos`` in ``bus/session.py``). There a command waits at most
+    1 ms for room on the link and is then dropped, the next one replacing it, so a slow or stalled remote
+    link never stalls tracking's commands to the serial stage.
     """
 
     LATEST = "latest"

@@ -1,4 +1,4 @@
-"""The hub config's access control is what its docstring says (no network needed).
+"""The hub config's access control and QoS overwrites are what their docstrings say (no network needed).
 
 ``allowed`` evaluates the ACL dict the way Zenoh does for the rules we write (allow rules, default deny):
 a message is allowed when a rule of one of the subject's policies names its flow and message type and
@@ -8,6 +8,8 @@ against real routers.
 
 from __future__ import annotations
 
+import copy
+import socket
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +19,7 @@ import zenoh
 from lanepilot.bus.session import (
     BusConfig,
     access_control_dict,
+    command_keys,
     hub_config_dict,
     open_hub_session,
     to_zenoh,
@@ -31,6 +34,7 @@ from lanepilot.bus.topics import (
     TELEMETRY,
     TOPICS,
     VIEW,
+    Delivery,
     alive_key,
     stats_key,
 )
@@ -139,17 +143,50 @@ def test_hub_acl_only_with_tls_and_access_control() -> None:
     assert "access_control" not in hub_config_dict(off)
 
 
-def test_a_two_board_hub_opens_with_acl(tmp_path: Path) -> None:
+def test_commands_are_the_command_topics() -> None:
+    assert command_keys() == [t.key("*") for t in TOPICS.values() if t.delivery is Delivery.COMMAND]
+    assert set(command_keys()) == {STEERING.key("*"), CONTROL.key("*")}
+
+
+@pytest.mark.parametrize("board", ["A", "B"])
+@pytest.mark.parametrize("protocol", ["tls", "quic"])
+def test_both_hubs_downgrade_commands_to_drop_on_the_remote_link(board: str, protocol: str) -> None:
+    conf = hub_config_dict(_two_board(board, f"{protocol}/10.0.0.2:7448"))
+    assert conf["qos"]["network"] == [{
+        "id": "commands-drop-on-remote-links", "messages": ["put"], "key_exprs": command_keys(),
+        "overwrite": {"congestion_control": "drop"}, "flows": ["egress"], "link_protocols": [protocol]}]
+    covered = [zenoh.KeyExpr(k) for k in conf["qos"]["network"][0]["key_exprs"]]
+    for topic in TOPICS.values():
+        hit = any(k.includes(zenoh.KeyExpr(topic.key(V).replace("*", "x"))) for k in covered)
+        assert hit == (topic.delivery is Delivery.COMMAND), topic.name
+
+
+def test_a_tcp_link_is_told_by_its_interfaces() -> None:
+    item = hub_config_dict(_two_board("B", "tcp/10.0.0.2:7448"))["qos"]["network"][0]
+    others = sorted(name for _, name in socket.if_nameindex() if name != "lo")
+    assert "link_protocols" not in item and item["interfaces"] == others and "lo" not in item["interfaces"]
+
+
+def test_one_board_has_no_overwrites() -> None:
+    assert "qos" not in hub_config_dict(BusConfig())
+    assert "qos" not in hub_config_dict(BusConfig(topology="router"))
+
+
+def test_a_two_board_hub_opens_with_acl_and_overwrites(tmp_path: Path) -> None:
     make_certs(tmp_path, ["127.0.0.1"])
     files = role_files(tmp_path, "board-b")
     bus = BusConfig(topology="router", board="B", router_endpoint=f"tcp/127.0.0.1:{free_port()}",
                     link_endpoint=f"tls/127.0.0.1:{free_port()}", tls_ca=str(ca_file(tmp_path)),
                     tls_cert=str(files.cert), tls_key=str(files.key))
     conf = hub_config_dict(bus)
-    assert conf["access_control"]["enabled"]
+    assert conf["qos"]["network"] and conf["access_control"]["enabled"]
     with open_hub_session(bus) as session:
         assert str(session.zid())
-    # Zenoh does read the section (a session opening proves nothing if it were ignored).
-    conf["access_control"]["policies"][0]["subjects"] = ["nobody"]
+    # Zenoh does read both sections (a session opening proves nothing if they were ignored).
+    broken = copy.deepcopy(conf)
+    broken["access_control"]["policies"][0]["subjects"] = ["nobody"]
     with pytest.raises(zenoh.ZError):
+        zenoh.open(to_zenoh(broken))
+    conf["qos"]["network"][0]["link_protocols"] = ["carrier-pigeon"]
+    with pytest.raises(zenoh.ZError, match="carrier-pigeon"):
         zenoh.open(to_zenoh(conf))

@@ -6,6 +6,7 @@ pty the test reads. Each board has its own network namespace and /dev/shm; they 
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import time
@@ -15,8 +16,8 @@ import pytest
 
 from lanepilot.stages.serial.protocol import position_to_value
 from tests.pipeline import Run, TestPty
-from tests.twoboard.boards import LINK_PORT, board, rogue
-from tests.twoboard.netns import Lab, can_run
+from tests.twoboard.boards import LINK_PORT, Background, board, rogue
+from tests.twoboard.netns import Host, Lab, can_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
 
@@ -164,6 +165,53 @@ def test_rogue_host_cannot_steer_the_car(tmp_path: Path, lab: Lab, certs: Path, 
             assert not report["connected"], "a host without a certificate must not get a session"
         else:
             assert report["connected"], f"{role}'s certificate is valid; the access control must be what stops it"
+
+
+def _send_queue(host: Host, peer: str) -> int:
+    """Bytes this host has sent to ``peer`` that ``peer`` has not taken yet (TCP Send-Q)."""
+    lines = host.run("ss", "-tnH", "dst", peer).stdout.splitlines()
+    return sum(int(line.split()[2]) for line in lines if line.strip())
+
+
+def test_a_stalled_remote_viewer_does_not_stall_the_car(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty) -> None:
+    """A laptop that stops reading (a stalled Wi-Fi link) while it subscribes to frames and steering fills
+    board B's link to it. Steering is published with congestion control "block"; unless board B's hub
+    downgrades it to "drop" on remote links, the hub would wait on the full link (up to Zenoh's 5 s before
+    closing it) and stop relaying steering to the local serial stage meanwhile: the car would stop."""
+    viewer_host = lab.hosts["c"]
+    viewer_host.run("sysctl", "-w", "net.ipv4.tcp_rmem=4096 8192 16384")  # its buffers fill in a blink
+    b = board(tmp_path, lab, certs, "B", "stall", serial=pty)
+    a = viewer = None
+    out = tmp_path / "viewer.jsonl"
+    try:
+        b.wait_up()
+        a = board(tmp_path, lab, certs, "A", "stall")
+        assert pty.wait_for(lambda v: any(x != 0 for _, x in v), 60), b.stderr()[-2000:] + a.stderr()[-2000:]
+        viewer = Background(lab, certs, "viewer", "stall", "--mode", "subscribe", "--out", str(out),
+                            "--topic", "camera/frame", "--topic", "tracking/steering")
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and "/tracking/steering" not in (out.read_text() if out.exists() else ""):
+            time.sleep(0.1)
+        assert "/tracking/steering" in out.read_text(), "the viewer must be receiving steering before it stalls"
+        os.kill(viewer.proc.pid, signal.SIGSTOP)
+        stalled = time.monotonic()
+        longest = 0.0
+        while time.monotonic() < stalled + 8 and longest <= 2.0:
+            moving = [stalled] + [t for t, x in pty.snapshot() if t > stalled and x != 0] + [time.monotonic()]
+            longest = max(later - earlier for earlier, later in itertools.pairwise(moving))
+            time.sleep(0.1)
+        queued = _send_queue(lab.hosts["b"], viewer_host.address)
+        os.kill(viewer.proc.pid, signal.SIGCONT)
+    finally:
+        if viewer is not None:
+            viewer.close()
+        b.stop()
+        b.close()
+        if a is not None:
+            a.stop()
+            a.close()
+    assert queued > 16384, f"board B's link to the stalled viewer must be full (Send-Q {queued} B)"
+    assert longest <= 2.0, f"the car went {longest:.1f} s without steering while a remote viewer stalled"
 
 
 def test_board_b_listens_only_where_configured(tmp_path: Path, lab: Lab, certs: Path, pty: TestPty) -> None:
