@@ -21,7 +21,7 @@ from typing import Any
 
 from lanepilot.config import AppConfig
 from lanepilot.launcher import Launcher, run_dir
-from lanepilot.record import recording_of
+from lanepilot.recorder import recording_of
 from lanepilot.stages.preprocess.core import roi_top_row
 
 from .firmware import Firmware, host_library
