@@ -135,7 +135,8 @@ def suggest(segments: np.ndarray, height: int, current: AppConfig, margin: float
 def collect_segments(config: AppConfig, source: str, frames: int) -> tuple[np.ndarray, np.ndarray]:
     """Segments from the first ``frames`` frames (the ROI's rows at full width, wide bands), and the last
     frame for the overlay."""
-    from lanepilot.stages.capture.sources import SourceError, open_source, resize_to
+    from lanepilot.stages.capture.source import SourceError, resize_to
+    from lanepilot.stages.capture.sources import open_source
     from lanepilot.stages.hough.core import detect_lanes
     from lanepilot.stages.preprocess.core import Preprocessor
 

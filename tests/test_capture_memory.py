@@ -11,7 +11,8 @@ from lanepilot.bus.messages import Header, SerialDecision
 from lanepilot.config import CaptureConfig
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.memory import MemorySource, inner_spec, is_memory_spec
-from lanepilot.stages.capture.sources import SourceError, SourceFrame, open_source
+from lanepilot.stages.capture.source import SourceError, SourceFrame
+from lanepilot.stages.capture.sources import open_source
 from lanepilot.stages.capture.step import open_configured
 
 

@@ -12,15 +12,10 @@ import cv2
 import numpy as np
 import pytest
 
-from lanepilot.stages.capture.sources import (
-    FrameSource,
-    ImageSource,
-    Pacer,
-    SourceError,
-    VideoSource,
-    open_source,
-    resize_to,
-)
+from lanepilot.stages.capture.files import ImageSource, VideoSource
+from lanepilot.stages.capture.pacing import Pacer
+from lanepilot.stages.capture.source import FrameSource, SourceError, resize_to
+from lanepilot.stages.capture.sources import open_source
 
 W, H = 64, 48
 

@@ -9,7 +9,8 @@ import cv2
 import numpy as np
 import pytest
 
-from lanepilot.stages.capture.sources import SourceError, open_source, resize_to
+from lanepilot.stages.capture.source import SourceError, resize_to
+from lanepilot.stages.capture.sources import open_source
 from lanepilot.stages.capture.synthetic import SyntheticRoad
 
 N_FRAMES = 600

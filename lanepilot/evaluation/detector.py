@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lanepilot.config import AppConfig
-from lanepilot.stages.capture.sources import resize_to
+from lanepilot.stages.capture.source import resize_to
 from lanepilot.stages.hough.core import LaneDetection, detect_lanes
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.preprocess.core import Preprocessor

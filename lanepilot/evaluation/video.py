@@ -23,7 +23,8 @@ import cv2
 import numpy as np
 
 from lanepilot.config import AppConfig, ConfigError
-from lanepilot.stages.capture.sources import SourceError, VideoSource, resize_to
+from lanepilot.stages.capture.files import VideoSource
+from lanepilot.stages.capture.source import SourceError, resize_to
 
 from .detector import Detection, Detector
 from .runner import Progress

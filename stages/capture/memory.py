@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .sources import FrameSource, SourceError, SourceFrame, resize_to
+from .source import FrameSource, SourceError, SourceFrame, resize_to
 
 MEMORY_PREFIX = "memory"
 MEMORY_FRAMES = 64

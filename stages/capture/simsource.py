@@ -10,7 +10,7 @@ the serial stage's decision to the frame it rendered.
 from __future__ import annotations
 
 from lanepilot.bus.messages import Frame, Header
-from lanepilot.stages.capture.sources import resize_to
+from lanepilot.stages.capture.source import resize_to
 
 SIM_SOURCE = "sim"
 

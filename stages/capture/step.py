@@ -16,7 +16,9 @@ from lanepilot.lifecycle import StartupError, StopFlag
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.luma import to_gray
 from lanepilot.stages.capture.memory import is_memory_spec
-from lanepilot.stages.capture.sources import FrameSource, Pacer, SourceError, open_source, resize_to
+from lanepilot.stages.capture.pacing import Pacer
+from lanepilot.stages.capture.source import FrameSource, SourceError, resize_to
+from lanepilot.stages.capture.sources import open_source
 from lanepilot.stages.threads import limit_opencv_threads
 
 log = logging.getLogger("capture")

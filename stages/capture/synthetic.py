@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .sources import FrameSource, SourceFrame
+from .source import FrameSource, SourceFrame
 
 log = logging.getLogger(__name__)
 
