@@ -8,11 +8,11 @@ from __future__ import annotations
 import argparse
 import logging
 
+from lanepilot.base.config import ConfigError
+from lanepilot.base.lifecycle import StopFlag, die_with_parent, setup_logging
 from lanepilot.base.options import add_config_flags, config_from_args
 from lanepilot.bus.session import open_hub_session
 from lanepilot.bus.topics import alive_key
-from lanepilot.config import ConfigError
-from lanepilot.lifecycle import StopFlag, die_with_parent, setup_logging
 
 log = logging.getLogger("hub")
 

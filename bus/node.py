@@ -19,7 +19,7 @@ from typing import Any, Generic, TypeVar
 
 import zenoh
 
-from lanepilot.bus.messages import DecodeError, Message, Stats
+from lanepilot.base.messages import DecodeError, Message, Stats
 from lanepilot.bus.topics import Delivery, Topic, alive_key, stats_key
 
 log = logging.getLogger(__name__)

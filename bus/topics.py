@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from lanepilot.bus.messages import (
+from lanepilot.base.messages import (
     Control,
     Edges,
     Frame,

@@ -14,9 +14,9 @@ import socket
 import sys
 from pathlib import Path
 
+from lanepilot.base.config import ConfigError, dumps_toml
+from lanepilot.base.lifecycle import setup_logging
 from lanepilot.base.options import add_config_flags, config_from_args
-from lanepilot.config import ConfigError, dumps_toml
-from lanepilot.lifecycle import setup_logging
 
 log = logging.getLogger("lanepilot")
 
@@ -35,7 +35,7 @@ def _board(args: argparse.Namespace) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from lanepilot.launcher import Launcher
+    from lanepilot.launch.launcher import Launcher
 
     board = _board(args)
     config = config_from_args(args)
@@ -49,7 +49,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.in_process:
         if board != "single":
             raise ConfigError("--in-process runs every stage in one process: it needs --profile single-board")
-        from lanepilot.inprocess import run_in_process
+        from lanepilot.launch.inprocess import run_in_process
 
         return run_in_process(config, trace=args.trace, status=not args.quiet)
     return Launcher(config, board=board, trace=args.trace, status=not args.quiet,
@@ -62,7 +62,7 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
-    from lanepilot.launcher import publish_control
+    from lanepilot.launch.launcher import publish_control
 
     config = config_from_args(args)
     origin = f"{getpass.getuser()}@{socket.gethostname()}"
@@ -72,7 +72,7 @@ def cmd_control(args: argparse.Namespace) -> int:
 
 
 def cmd_certs(args: argparse.Namespace) -> int:
-    from lanepilot.certs import make_certs
+    from lanepilot.deploy.certs import make_certs
 
     for path in make_certs(args.out, args.board_b_host, args.viewer_host):
         log.info("wrote %s", path)
@@ -114,36 +114,36 @@ def build_parser() -> argparse.ArgumentParser:
     certs.set_defaults(func=cmd_certs)
 
     try:
-        from lanepilot.firmware_cli import register
+        from lanepilot.tools.firmware import register
     except ImportError:
         pass
     else:
         register(sub)
-    from lanepilot.simulate import register as register_sim
+    from lanepilot.tools.simulate import register as register_sim
 
     register_sim(sub)
-    from lanepilot.evaluation import register as register_eval
+    from lanepilot.tools.evaluation import register as register_eval
 
     register_eval(sub)
-    from lanepilot.record import register as register_record
+    from lanepilot.tools.record import register as register_record
 
     register_record(sub)
-    from lanepilot.replay import register as register_replay
+    from lanepilot.tools.replay import register as register_replay
 
     register_replay(sub)
-    from lanepilot.top import register as register_top
+    from lanepilot.tools.top import register as register_top
 
     register_top(sub)
-    from lanepilot.params import register as register_param
+    from lanepilot.tools.params import register as register_param
 
     register_param(sub)
-    from lanepilot.view import register as register_view
+    from lanepilot.tools.view import register as register_view
 
     register_view(sub)
-    from lanepilot.doctor import register as register_doctor
+    from lanepilot.tools.doctor import register as register_doctor
 
     register_doctor(sub)
-    from lanepilot.calibrate import register as register_calibrate
+    from lanepilot.tools.calibrate import register as register_calibrate
 
     register_calibrate(sub)
     from lanepilot.perf.cli import register as register_perf

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import ConfigError
+from lanepilot.base.config import ConfigError
 
 BUDGETS_FILE = Path(__file__).resolve().parent / "budgets.toml"
 

@@ -45,7 +45,7 @@ def register(subparsers: Any) -> None:
 
 
 def _configurations(text: str) -> list[Any]:
-    from lanepilot.config import ConfigError
+    from lanepilot.base.config import ConfigError
     from lanepilot.perf.configs import CONFIGURATIONS
 
     names = [n.strip() for n in text.split(",") if n.strip()]
@@ -61,7 +61,7 @@ def _emit(lines: list[str]) -> None:
 
 
 def cmd_perf(args: argparse.Namespace) -> int:
-    from lanepilot.config import ConfigError
+    from lanepilot.base.config import ConfigError
     from lanepilot.perf import report, verdicts
     from lanepilot.perf.budgets import load_budgets
     from lanepilot.perf.configs import FULL, PINNINGS, QUICK
@@ -135,8 +135,8 @@ def _exit_code(failures: list[str], compared: list[Any], targets: list[Any], str
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m lanepilot.perf``: the same command without the ``lanepilot`` front end."""
-    from lanepilot.config import ConfigError
-    from lanepilot.lifecycle import setup_logging
+    from lanepilot.base.config import ConfigError
+    from lanepilot.base.lifecycle import setup_logging
 
     parser = argparse.ArgumentParser(prog="python -m lanepilot.perf", description="lanepilot perf suite")
     parser.add_argument("--log-level", default=None)

@@ -31,7 +31,7 @@ class Configuration:
 
 def default_configuration() -> str:
     """The configuration ``lanepilot run`` runs without flags: its one-board topology."""
-    from lanepilot.config import load_config
+    from lanepilot.base.config import load_config
 
     return load_config().bus.topology
 

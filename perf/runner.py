@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lanepilot.certs import ca_file, make_certs, role_files
+from lanepilot.deploy.certs import ca_file, make_certs, role_files
 from lanepilot.perf.configs import RunSpec
 from lanepilot.perf.launch import Launch, Summary, run_command
 from lanepilot.perf.netns import Board, Lab

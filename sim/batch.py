@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import AppConfig
+from lanepilot.base.config import AppConfig
 
 from .options import SimOptions
 from .runner import run_track, with_laps

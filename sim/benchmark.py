@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from lanepilot.lifecycle import setup_logging
+from lanepilot.base.lifecycle import setup_logging
 
 from .batch import run_all, table
 from .options import SimOptions

@@ -20,9 +20,9 @@ import itertools
 import logging
 from pathlib import Path
 
+from lanepilot.base.protocol import Encoder
 from lanepilot.firmware.hostlib import HostCore
 from lanepilot.firmware.toolchain import build_host_lib, default_build_dir, firmware_dir
-from lanepilot.stages.serial.protocol import Encoder
 
 log = logging.getLogger(__name__)
 

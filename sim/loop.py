@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lanepilot.stages.serial.protocol import CENTRE_VALUE, Encoder
+from lanepilot.base.protocol import CENTRE_VALUE, Encoder
 
 from .options import BASE_PWM, SimOptions
 from .pty import WorldPty

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lanepilot.bus.messages import DECISION_REASONS, SIDE_STATUSES, Lanes, SerialDecision, Steering
+from lanepilot.base.messages import DECISION_REASONS, SIDE_STATUSES, Lanes, SerialDecision, Steering
 
 from .world import World
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from lanepilot.config import AppConfig
+from lanepilot.base.config import AppConfig
 
 from .loop import Outcome
 from .options import SimOptions

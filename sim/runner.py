@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import AppConfig
-from lanepilot.launcher import Launcher, run_dir
-from lanepilot.recorder import recording_of
+from lanepilot.base.config import AppConfig
+from lanepilot.launch.launcher import Launcher, run_dir
+from lanepilot.launch.recorder import recording_of
 from lanepilot.stages.preprocess.core import roi_top_row
 
 from .firmware import Firmware, host_library

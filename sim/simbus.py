@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from lanepilot.bus.messages import DecodeError, Frame, Header, Lanes, Message, SerialDecision, Steering
+from lanepilot.base.config import AppConfig
+from lanepilot.base.messages import DecodeError, Frame, Header, Lanes, Message, SerialDecision, Steering
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import DECISIONS, KEY_ROOT, LANES, SIM_CAMERA, STEERING, Delivery, Topic
-from lanepilot.config import AppConfig
 
 KEEP_FRAMES = 512
 PIPELINE = ("capture", "preprocess", "hough", "tracking", "serial")

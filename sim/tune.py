@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import load_config, parse_override
-from lanepilot.lifecycle import setup_logging
+from lanepilot.base.config import load_config, parse_override
+from lanepilot.base.lifecycle import setup_logging
 
 from .options import SimOptions
 from .runner import run_track, with_laps

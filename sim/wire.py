@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from lanepilot.stages.serial.protocol import TERMINATOR, Decoder
+from lanepilot.base.protocol import TERMINATOR, Decoder
 
 
 @dataclass(frozen=True)

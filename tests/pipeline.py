@@ -2,25 +2,41 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import termios
 import threading
 import time
 import tty
 import uuid
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import zenoh
 
-from lanepilot.bus.messages import Stats
+from lanepilot.base.messages import Stats
+from lanepilot.base.protocol import Decoder
 from lanepilot.bus.session import BusConfig, open_stage_session
-from lanepilot.stages.serial.protocol import Decoder
+
+T = TypeVar("T")
+
+
+def wait_until(predicate: Callable[[], T], timeout: float, interval: float = 0.05) -> T:
+    """Polls ``predicate`` until it returns something true or ``timeout`` seconds pass; returns its last
+    value, so ``assert wait_until(...)`` fails only once the deadline is gone. A loaded machine makes
+    things slower, never wrong: wait for what must happen, not for a fixed time."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value or time.monotonic() >= deadline:
+            return value
+        time.sleep(interval)
 
 
 def free_port() -> int:
@@ -88,12 +104,30 @@ class TestPty:
             return list(self.values)
 
     def wait_for(self, predicate: Callable[[list[tuple[float, int]]], bool], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate(self.snapshot()):
-                return True
-            time.sleep(0.05)
-        return predicate(self.snapshot())
+        return bool(wait_until(lambda: predicate(self.snapshot()), timeout))
+
+    def pending(self) -> int:
+        """Bytes written to the slave that the reader has not read yet."""
+        try:
+            return int.from_bytes(fcntl.ioctl(self.master, termios.FIONREAD, b"\0\0\0\0"), sys.byteorder)
+        except OSError:
+            return 0
+
+    def drain(self, quiet: float = 0.3, timeout: float = 10.0) -> bool:
+        """Once every writer is gone: wait until nothing is left unread and nothing new has been read for
+        ``quiet`` seconds, so the values seen are all the values written."""
+        seen, since = -1, time.monotonic()
+
+        def settled() -> bool:
+            nonlocal seen, since
+            with self._lock:
+                size = len(self.raw)
+            if self.pending() or size != seen:
+                seen, since = size, time.monotonic()
+                return False
+            return time.monotonic() - since >= quiet
+
+        return bool(wait_until(settled, timeout))
 
 
 class Run:
@@ -144,6 +178,10 @@ class Run:
             return []
         return [json.loads(line) for line in self.trace.read_text().splitlines() if line.strip()]
 
+    def wait_for_log(self, needle: str, timeout: float, after: int = 0) -> bool:
+        """Whether ``needle`` occurs in the log more than ``after`` times within ``timeout`` seconds."""
+        return bool(wait_until(lambda: self.stderr().count(needle) > after, timeout))
+
     def wait_up(self, timeout: float = 60) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -186,12 +224,15 @@ class StatsProbe:
 
     def __init__(self, bus: BusConfig, vehicle: str) -> None:
         self.latest: dict[str, dict[str, Any]] = {}
+        self.reports: dict[str, int] = {}
+        """Stage -> how many reports came so far."""
         self.session = open_stage_session(bus)
         self._sub = self.session.declare_subscriber(f"lanepilot/{vehicle}/stats/*", self._on)
 
     def _on(self, sample: zenoh.Sample) -> None:
         stats = json.loads(Stats.decode(sample.payload.to_bytes()).json)
         self.latest[stats["stage"]] = stats
+        self.reports[stats["stage"]] = self.reports.get(stats["stage"], 0) + 1
 
     def close(self) -> None:
         self._sub.undeclare()

@@ -38,8 +38,8 @@ from lanepilot.bus.topics import (
     alive_key,
     stats_key,
 )
-from lanepilot.certs import ROLES, ca_file, common_name, make_certs, role_files
-from lanepilot.paramserver import params_key
+from lanepilot.deploy.certs import ROLES, ca_file, common_name, make_certs, role_files
+from lanepilot.stages.paramserver import params_key
 from tests.pipeline import free_port
 
 V = "car"

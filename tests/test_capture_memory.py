@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from lanepilot.bus.messages import Header, SerialDecision
-from lanepilot.config import CaptureConfig
+from lanepilot.base.config import CaptureConfig
+from lanepilot.base.messages import Header, SerialDecision
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.memory import MemorySource, inner_spec, is_memory_spec
 from lanepilot.stages.capture.source import SourceError, SourceFrame

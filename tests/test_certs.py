@@ -7,7 +7,7 @@ from pathlib import Path
 from cryptography import x509
 from cryptography.x509.oid import NameOID
 
-from lanepilot.certs import ROLES, ca_file, common_name, make_certs, role_files
+from lanepilot.deploy.certs import ROLES, ca_file, common_name, make_certs, role_files
 
 
 def test_roles_are_signed_by_the_ca_and_named(tmp_path: Path) -> None:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.config import ConfigError, dumps_toml, from_dict, load_config, parse_override, to_dict
+from lanepilot.base.config import ConfigError, dumps_toml, from_dict, load_config, parse_override, to_dict
 
 
 def _write(tmp_path: Path, text: str) -> Path:

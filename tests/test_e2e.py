@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import time
@@ -11,10 +10,11 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from lanepilot.base.protocol import position_to_value
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import CONTROL, EDGES, FRAMES, LANES, STEERING
-from lanepilot.stages.serial.protocol import position_to_value
-from tests.pipeline import Run, StatsProbe, TestPty
+from lanepilot.stages.shell import EXIT_STARTUP
+from tests.pipeline import Run, StatsProbe, TestPty, wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -82,7 +82,7 @@ def test_serial_stage_reconnects_when_the_pty_returns(tmp_path: Path, pty: TestP
         run.wait_up()
         assert pty.wait_for(lambda v: len(v) > 5, 20)
         pty.close()
-        time.sleep(1.0)
+        assert run.wait_for_log("lost on", 20), run.stderr()
         pty.open()
         back = time.monotonic()
         assert pty.wait_for(lambda v: sum(t > back and x != 0 for t, x in v) > 5, 20), run.stderr()
@@ -99,7 +99,7 @@ def test_signal_makes_a_stop_the_last_thing_written(tmp_path: Path, pty: TestPty
         run.wait_up()
         assert pty.wait_for(lambda v: any(x != 0 for _, x in v), 20)
         assert run.stop(sig) == 0
-        time.sleep(0.3)
+        assert pty.drain(), "the pty kept receiving bytes after lanepilot exited"
     finally:
         run.close()
     values = [v for _, v in pty.snapshot()]
@@ -115,20 +115,31 @@ def test_garbage_on_every_topic_is_dropped_and_counted(tmp_path: Path, pty: Test
         run.wait_up()
         pids = run.children()
         probe = StatsProbe(run.bus, run.vehicle)
+        readers = {FRAMES: "preprocess", EDGES: "hough", LANES: "tracking", STEERING: "serial", CONTROL: "serial"}
+
+        def counted() -> dict[str, int]:
+            return {t.name: probe.latest.get(stage, {}).get("decode_errors", {}).get(t.name, 0)
+                    for t, stage in readers.items()}
+
         with open_stage_session(run.bus) as session:
             pubs = {t: session.declare_publisher(t.key(run.vehicle), congestion_control=zenoh.CongestionControl.BLOCK)
-                    for t in (FRAMES, EDGES, LANES, STEERING, CONTROL)}
-            time.sleep(0.5)
+                    for t in readers}
+            # A publisher reaches its stage only once the two sessions have met: send one piece of garbage
+            # a topic (again every 5 s) until its stage has counted it, then let the counts settle.
+            deadline = time.monotonic() + 60
+            while (missing := [t for t in pubs if not counted()[t.name]]) and time.monotonic() < deadline:
+                for topic in missing:
+                    pubs[topic].put(b"LP" + bytes(40))
+                wait_until(lambda missing=missing: all(counted()[t.name] for t in missing), 5)
+            assert all(counted().values()), f"garbage never reached a stage: {counted()}"
+            reports = dict(probe.reports)
+            assert wait_until(lambda: all(probe.reports[s] >= reports[s] + 2 for s in readers.values()), 30)
+            before = counted()
             for i in range(injected):
                 for pub in pubs.values():
                     pub.put(os.urandom(5 + 37 * i) if i % 2 else b"LP" + bytes(40 + i))
-                time.sleep(0.02)
-            time.sleep(2.5)
-        expected = {"preprocess": "frames", "hough": "edges", "tracking": "lanes"}
-        for stage, topic in expected.items():
-            assert probe.latest[stage]["decode_errors"].get(topic) == injected, probe.latest[stage]
-        serial_errors = probe.latest["serial"]["decode_errors"]
-        assert serial_errors.get("steering") == injected and serial_errors.get("control") == injected
+            expected = {topic: n + injected for topic, n in before.items()}
+            assert wait_until(lambda: counted() == expected, 30), f"counted {counted()}, expected {expected}"
         assert run.children() == pids, "a stage crashed on garbage"
         assert run.proc.poll() is None
     finally:
@@ -147,10 +158,11 @@ def test_stale_tracking_output_sends_a_stop(tmp_path: Path, pty: TestPty) -> Non
         os.kill(tracking, signal.SIGSTOP)
         frozen_at = time.monotonic()
         try:
-            assert pty.wait_for(lambda v: any(t > frozen_at and x == 0 for t, x in v), 5)
-            time.sleep(1.0)
-            after = [x for t, x in pty.snapshot() if t > frozen_at + 0.5]
-            assert after and all(x == 0 for x in after), "keepalive must repeat the stop"
+            assert pty.wait_for(lambda v: any(t > frozen_at and x == 0 for t, x in v), 10), "no stale stop"
+            stopped_at = next(t for t, x in pty.snapshot() if t > frozen_at and x == 0)
+            assert pty.wait_for(lambda v: sum(t > stopped_at for t, _ in v) >= 10, 20), "keepalive stopped"
+            after = [x for t, x in pty.snapshot() if t > stopped_at]
+            assert set(after) == {0}, f"keepalive must repeat the stop: {after}"
         finally:
             os.kill(tracking, signal.SIGCONT)
         resumed = time.monotonic()
@@ -169,11 +181,13 @@ def test_estop_latches_until_armed(tmp_path: Path, pty: TestPty) -> None:
         run.wait_up()
         assert pty.wait_for(lambda v: any(x != 0 for _, x in v), 20)
         bus = ["--vehicle", run.vehicle, "--router", f"tcp/127.0.0.1:{run.port}"]
+        estops = run.stderr().count("estop from")
         subprocess.run([sys.executable, "-m", "lanepilot.cli", "stop", *bus], check=True, timeout=30)
-        stopped = time.monotonic()
-        time.sleep(1.0)
-        assert [x for t, x in pty.snapshot() if t > stopped + 0.3] and all(
-            x == 0 for t, x in pty.snapshot() if t > stopped + 0.3)
+        assert run.wait_for_log("estop from", 20, after=estops), run.stderr()
+        latched = time.monotonic()  # the serial stage logs the command once it holds it
+        assert pty.wait_for(lambda v: sum(t > latched for t, _ in v) >= 10, 20), "keepalive stopped"
+        after = [x for t, x in pty.snapshot() if t > latched]
+        assert set(after) == {0}, f"drove while emergency-stopped: {after}"
         subprocess.run([sys.executable, "-m", "lanepilot.cli", "arm", *bus], check=True, timeout=30)
         armed = time.monotonic()
         assert pty.wait_for(lambda v: any(t > armed and x != 0 for t, x in v), 10)
@@ -194,6 +208,5 @@ def test_bad_input_gives_one_clear_line_and_nonzero_exit(tmp_path: Path, args: l
     finally:
         run.close()
     err = run.stderr()
-    assert code != 0
+    assert code == EXIT_STARTUP, f"exit code {code}, not the one for a run that cannot start\n{err}"
     assert needle in err and "Traceback" not in err, err
-    assert not math.isnan(code)

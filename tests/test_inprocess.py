@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lanepilot.stages.serial.protocol import position_to_value
+from lanepilot.base.protocol import position_to_value
 from tests.pipeline import TestPty
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from lanepilot.config import load_config
+from lanepilot.base.config import load_config
+from lanepilot.base.schema.preprocess import PreprocessParams
 from lanepilot.stages.capture.luma import colour_needed, gray_on_bus
-from lanepilot.stages.preprocess.params import PreprocessParams
 
 
 def test_the_paper_pipeline_gets_gray_frames() -> None:

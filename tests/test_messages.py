@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lanepilot.bus.messages import (
+from lanepilot.base.messages import (
     EDGES_PACKED,
     EDGES_RAW,
     HEADER_SIZE,

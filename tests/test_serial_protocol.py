@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from lanepilot.stages.serial.protocol import (
+from lanepilot.base.protocol import (
     Decoder,
     Encoder,
     crc16,

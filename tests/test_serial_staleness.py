@@ -10,7 +10,7 @@ import random
 
 import pytest
 
-from lanepilot.config import ConfigError, load_config
+from lanepilot.base.config import ConfigError, load_config
 from lanepilot.stages.serial.core import SerialCore
 from lanepilot.stages.serial.staleness import StaleRule
 

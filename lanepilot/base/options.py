@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from lanepilot.config import AppConfig, ConfigError, available, from_dict, load_config, parse_override
+from lanepilot.base.config import AppConfig, ConfigError, available, from_dict, load_config, parse_override
 
 
 def add_config_flags(parser: argparse.ArgumentParser) -> None:

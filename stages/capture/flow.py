@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from typing import Protocol
 
-from lanepilot.bus.messages import SerialDecision
+from lanepilot.base.messages import SerialDecision
 
 MAX_IN_FLIGHT = 2
 """Frames captured but not yet decided. Two let the stages overlap; more only queue in front of the

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lanepilot.config import AppConfig
-from lanepilot.stages.preprocess.params import PreprocessParams
+from lanepilot.base.config import AppConfig
+from lanepilot.base.schema.preprocess import PreprocessParams
 
 
 def colour_needed(params: PreprocessParams) -> bool:

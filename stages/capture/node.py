@@ -5,15 +5,15 @@ from __future__ import annotations
 import logging
 import time
 
+from lanepilot.base.config import AppConfig
+from lanepilot.base.lifecycle import StopFlag
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import DECISIONS, FRAMES, SIM_CAMERA
-from lanepilot.config import AppConfig
-from lanepilot.lifecycle import StopFlag
-from lanepilot.stage_runner import run_stage
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.luma import gray_on_bus
 from lanepilot.stages.capture.simsource import SIM_SOURCE, captured_frame
 from lanepilot.stages.capture.step import open_configured, paced_frames
+from lanepilot.stages.shell import run_stage
 
 log = logging.getLogger("capture")
 

@@ -24,9 +24,10 @@ from typing import Literal
 import cv2
 import numpy as np
 
+from lanepilot.base.schema.hough import HoughParams
+
 from ..lanes import Line, average_lines, segment_slopes_intercepts
 from .pairing import pair_lanes
-from .params import HoughParams
 from .vanishing import vote_pair
 
 __all__ = [

@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lanepilot.base.schema.hough import HoughParams
+
 from ..lanes import Line
-from .params import HoughParams
 
 __all__ = ["Candidate", "PairResult", "candidates", "pair_lanes", "reference_rows"]
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lanepilot.bus.messages import Edges, Lanes
-from lanepilot.config import AppConfig
+from lanepilot.base.config import AppConfig
+from lanepilot.base.messages import Edges, Lanes
+from lanepilot.base.schema.hough import HoughParams
 from lanepilot.stages.hough.core import detect_lanes
-from lanepilot.stages.hough.params import HoughParams
 from lanepilot.stages.threads import limit_opencv_threads
 
 

@@ -23,9 +23,10 @@ import math
 
 import numpy as np
 
+from lanepilot.base.schema.hough import HoughParams
+
 from ..lanes import Line
 from .pairing import PairResult
-from .params import HoughParams
 
 __all__ = ["vote_pair"]
 

@@ -20,7 +20,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
-from .params import PreprocessParams
+from lanepilot.base.schema.preprocess import PreprocessParams
 
 __all__ = [
     "PreprocessParams",

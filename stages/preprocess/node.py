@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+from lanepilot.base.config import AppConfig
+from lanepilot.base.lifecycle import StopFlag
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import EDGES, FRAMES
-from lanepilot.config import AppConfig
-from lanepilot.lifecycle import StopFlag
-from lanepilot.paramserver import serve_params
-from lanepilot.stage_runner import run_stage
+from lanepilot.stages.paramserver import serve_params
 from lanepilot.stages.preprocess.step import PreprocessStep
-from lanepilot.transform import run_transform
+from lanepilot.stages.shell import run_stage
+from lanepilot.stages.transform import run_transform
 
 
 def preprocess_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from lanepilot.bus.messages import EDGES_PACKED, EDGES_RAW, Edges, Frame
-from lanepilot.config import AppConfig
+from lanepilot.base.config import AppConfig
+from lanepilot.base.messages import EDGES_PACKED, EDGES_RAW, Edges, Frame
+from lanepilot.base.schema.preprocess import PreprocessParams
 from lanepilot.stages.preprocess.core import Preprocessor, roi_top_row
-from lanepilot.stages.preprocess.params import PreprocessParams
 from lanepilot.stages.threads import limit_opencv_threads
 
 

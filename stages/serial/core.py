@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lanepilot.bus.messages import DECISION_REASONS
+from lanepilot.base.messages import DECISION_REASONS
+from lanepilot.base.protocol import STOP_VALUE, position_to_value
 from lanepilot.stages.serial.latch import ControlState
-from lanepilot.stages.serial.protocol import STOP_VALUE, position_to_value
 from lanepilot.stages.serial.staleness import StaleRule
 
 

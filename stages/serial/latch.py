@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lanepilot.bus.messages import CONTROL_COMMANDS
+from lanepilot.base.messages import CONTROL_COMMANDS
 
 
 @dataclass

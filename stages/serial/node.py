@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import logging
 
-from lanepilot.bus.messages import CONTROL_COMMANDS, Control, Steering
+from lanepilot.base.config import AppConfig
+from lanepilot.base.lifecycle import StopFlag
+from lanepilot.base.messages import CONTROL_COMMANDS, Control, Steering
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import CONTROL, DECISIONS, STEERING, TELEMETRY
-from lanepilot.config import AppConfig
-from lanepilot.lifecycle import StopFlag
-from lanepilot.paramserver import ParamServer
-from lanepilot.stage_runner import run_stage
+from lanepilot.stages.paramserver import ParamServer
 from lanepilot.stages.serial.restore import startup_command
 from lanepilot.stages.serial.stage import SerialStage, paced_fps
+from lanepilot.stages.shell import run_stage
 
 log = logging.getLogger("serial")
 

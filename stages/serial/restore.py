@@ -13,9 +13,9 @@ import time
 
 import zenoh
 
-from lanepilot.bus.messages import CONTROL_COMMANDS, Control, DecodeError
+from lanepilot.base.lifecycle import PARENT_ENV
+from lanepilot.base.messages import CONTROL_COMMANDS, Control, DecodeError
 from lanepilot.bus.topics import control_state_key
-from lanepilot.lifecycle import PARENT_ENV
 
 log = logging.getLogger("serial")
 

@@ -11,13 +11,13 @@ import time
 from collections import Counter
 from collections.abc import Callable
 
-from lanepilot.bus.messages import DECISION_REASONS, SerialDecision, Steering, Telemetry
-from lanepilot.config import CaptureConfig, SerialConfig
-from lanepilot.lifecycle import StartupError
+from lanepilot.base.config import CaptureConfig, SerialConfig
+from lanepilot.base.lifecycle import StartupError
+from lanepilot.base.messages import DECISION_REASONS, SerialDecision, Steering, Telemetry
+from lanepilot.base.protocol import STOP_VALUE, Encoder
+from lanepilot.base.schema.pid import PidParams
 from lanepilot.stages.serial.core import Decision, SerialCore
-from lanepilot.stages.serial.params import PidParams
 from lanepilot.stages.serial.port import PortLink
-from lanepilot.stages.serial.protocol import STOP_VALUE, Encoder
 from lanepilot.stages.serial.staleness import StaleRule
 from lanepilot.stages.serial.telemetry import parse_stat
 

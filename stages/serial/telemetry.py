@@ -6,7 +6,7 @@ non-number is rejected (None), never guessed.
 
 from __future__ import annotations
 
-from lanepilot.bus.messages import Telemetry
+from lanepilot.base.messages import Telemetry
 
 PREFIX = b"LP STAT"
 _FIELDS = {"l": "left_pwm", "r": "right_pwm", "v": "last_value", "crc": "crc_errors", "bad": "discards",

@@ -45,8 +45,9 @@ from enum import StrEnum
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
+from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
+
 from ..lanes import Line, rho_theta_through
-from .params import REFERENCE_WIDTH, TrackingParams
 
 __all__ = ["LaneTrack", "LaneTracker", "SideStatus", "TrackOutput", "TrackingParams"]
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from lanepilot.bus.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
-from lanepilot.config import AppConfig
+from lanepilot.base.config import AppConfig
+from lanepilot.base.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
+from lanepilot.base.schema.tracking import TrackingParams
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.tracking.core import LaneTracker
-from lanepilot.stages.tracking.params import TrackingParams
 
 
 def _line(slope: float | None, intercept: float | None) -> Line | None:

@@ -533,7 +533,7 @@ def test_unit_exec_start_is_a_valid_command_line(role: str) -> None:
 def test_launcher_uses_the_units_runtime_dir(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """The unit gives the service a writable /run/lanepilot through XDG_RUNTIME_DIR (everything else is read-only
     under ProtectSystem=strict), so the launcher must put its runtime files there."""
-    from lanepilot.launcher import run_dir
+    from lanepilot.launch.launcher import run_dir
 
     monkeypatch.setenv("XDG_RUNTIME_DIR", str(tmp_path))
     assert run_dir("car").parent == tmp_path
@@ -580,7 +580,7 @@ def test_udev_rule_names_uno_boards_only(vendor: str, product: str, linked: bool
 
 def test_example_config_is_valid_and_points_at_the_udev_name() -> None:
     """The installed default must load as it is and use the name the udev rule makes and the Pi camera."""
-    from lanepilot.config import load_config
+    from lanepilot.base.config import load_config
 
     config = load_config(DEPLOY / "lanepilot.toml.example")
     assert config.capture.source == "picamera"
@@ -599,7 +599,7 @@ def test_example_two_board_block_names_the_files_lanepilot_certs_makes() -> None
     """The commented [bus] block is what a two-board user uncomments: it must name a TLS link to board B and
     board A's files from `lanepilot certs` as copied to /etc/lanepilot/certs/ (deploy/README.md)."""
     pytest.importorskip("cryptography", reason="lanepilot certs needs cryptography")
-    from lanepilot.certs import ca_file, role_files
+    from lanepilot.deploy.certs import ca_file, role_files
 
     bus = tomllib.loads(uncommented_bus_block())["bus"]
     certs = Path("/etc/lanepilot/certs")
@@ -611,7 +611,7 @@ def test_example_two_board_block_names_the_files_lanepilot_certs_makes() -> None
 
 def test_example_two_board_block_loads(tmp_path: Path) -> None:
     """Uncommented, the example must load as it is with the two-board profile: no misspelt key."""
-    from lanepilot.config import load_config
+    from lanepilot.base.config import load_config
 
     text = (DEPLOY / "lanepilot.toml.example").read_text()
     path = tmp_path / "two-board.toml"

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.config import load_config
-from lanepilot.evaluation.cli import DEFAULT_PRESET
-from lanepilot.evaluation.labelled import image_size
-from lanepilot.evaluation.labels import discover
-from lanepilot.evaluation.runner import camera_for, run_sources
+from lanepilot.base.config import load_config
+from lanepilot.tools.evaluation.cli import DEFAULT_PRESET
+from lanepilot.tools.evaluation.labelled import image_size
+from lanepilot.tools.evaluation.labels import discover
+from lanepilot.tools.evaluation.runner import camera_for, run_sources
 
 # source: (both-lane k achieved, of n frames with both labelled), (all-labelled k, of n)
 ACHIEVED = {

@@ -9,7 +9,7 @@ import cv2
 import pytest
 
 from lanepilot.cli import build_parser, main
-from lanepilot.evaluation.video import summarize_video
+from lanepilot.tools.evaluation.video import summarize_video
 
 
 def test_eval_is_a_subcommand() -> None:

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 import pytest
 
-from lanepilot.config import load_config
+from lanepilot.base.config import load_config
 from lanepilot.stages.hough.core import HoughParams, detect_lanes, lanes_from_segments
 from lanepilot.stages.preprocess.core import (
     PreprocessParams,

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lanepilot.evaluation.labelled import image_size
-from lanepilot.evaluation.labels import (
+from lanepilot.tools.evaluation.labelled import image_size
+from lanepilot.tools.evaluation.labels import (
     EGO_FILE,
     HELD_OUT_FILE,
     discover,

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.evaluation.labels import FrameLabel, RowLabel
-from lanepilot.evaluation.scoring import Prediction, score_frame, summarize, wilson
+from lanepilot.tools.evaluation.labels import FrameLabel, RowLabel
+from lanepilot.tools.evaluation.scoring import Prediction, score_frame, summarize, wilson
 
 WIDTH, HEIGHT = 1000, 500
 

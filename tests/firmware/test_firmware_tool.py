@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot import firmware_cli
 from lanepilot.firmware import toolchain
+from lanepilot.tools import firmware as firmware_cli
 
 
 def test_flash_command_for_uno(tmp_path: Path) -> None:
@@ -80,7 +80,7 @@ def test_cli_build_error_exit_code(monkeypatch: pytest.MonkeyPatch, caplog: pyte
     real_which = shutil.which
     monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None if name == "avr-gcc" else real_which(name))
     args = _parse(["firmware", "build"])
-    with caplog.at_level(logging.ERROR, logger="lanepilot.firmware_cli"):
+    with caplog.at_level(logging.ERROR, logger="lanepilot.tools.firmware"):
         assert args.func(args) == 1
     errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
     assert len(errors) == 1 and "avr-gcc" in errors[0].getMessage()

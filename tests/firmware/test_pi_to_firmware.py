@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from lanepilot.base.protocol import Encoder
 from lanepilot.firmware.hostlib import HostCore
 from lanepilot.firmware.toolchain import build_host_lib
-from lanepilot.stages.serial.protocol import Encoder
 
 PWM_MAX = 200  # LP_PWM_MAX in firmware/src/lp_config.h
 

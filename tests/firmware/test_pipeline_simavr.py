@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from lanepilot.base.protocol import Encoder
 from lanepilot.firmware.simavr import MotorSample, SimProcess
-from lanepilot.stages.serial.protocol import Encoder
 from tests.pipeline import Run
 
 pytestmark = pytest.mark.slow

@@ -99,7 +99,7 @@ def test_stalled_pipeline_is_stopped_by_the_firmware_watchdog(tmp_path: Path) ->
 def test_a_run_records_to_mcap_and_its_stages_replay_the_same(tmp_path: Path) -> None:
     """``lanepilot sim --record``: every lockstep frame's outputs are in the file, and re-running the
     stages on its recorded inputs gives them back (the simulator's replay reference is made this way)."""
-    from lanepilot.recording import read_messages
+    from lanepilot.launch.recording import read_messages
 
     mcap = tmp_path / "sim.mcap"
     code, summary, records, err = run_sim(tmp_path, "rec", "--track", str(TRACKS / "straight.toml"), "--fps", "6",

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from lanepilot.config import load_config
+from lanepilot.base.config import load_config
 from lanepilot.sim.camera import Intrinsics, Mount, Pose, View
 from lanepilot.sim.mounting import lane_lines_in_image
 from lanepilot.sim.track import parse_track

@@ -7,12 +7,12 @@ import shutil
 
 import pytest
 
+from lanepilot.base.protocol import Encoder
 from lanepilot.sim.firmware import Firmware, host_library
 from lanepilot.sim.track import parse_track
 from lanepilot.sim.vehicle import Vehicle, VehicleParams
 from lanepilot.sim.wire import FrameSplitter
 from lanepilot.sim.world import World, WorldParams
-from lanepilot.stages.serial.protocol import Encoder
 
 
 def test_car_speed_and_turn_follow_the_papers_hardware() -> None:

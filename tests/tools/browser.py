@@ -1,6 +1,6 @@
 """Headless Chromium driven over the DevTools protocol, and a bare WebSocket client, for the web view tests.
 
-The WebSocket client is the view's own framing (``lanepilot.view.websocket``) from the client side, so
+The WebSocket client is the view's own framing (``lanepilot.tools.view.websocket``) from the client side, so
 the tests need no extra package; Chromium is Debian's ``chromium``.
 """
 
@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 import pytest
 
-from lanepilot.view import websocket as ws
+from lanepilot.tools.view import websocket as ws
 
 CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync")
@@ -105,8 +105,10 @@ class Browser:
                     raise RuntimeError(message["error"])
                 return message["result"]
 
-    def evaluate(self, expression: str) -> Any:
-        return self.call("Runtime.evaluate", expression=expression, returnByValue=True)["result"].get("value")
+    def evaluate(self, expression: str, await_promise: bool = False) -> Any:
+        """The expression's value; with ``await_promise``, the value the promise it returns settles to."""
+        return self.call("Runtime.evaluate", expression=expression, returnByValue=True,
+                         awaitPromise=await_promise)["result"].get("value")
 
     def screenshot(self) -> np.ndarray:
         data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])

@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from lanepilot.calibrate import segment_angles
-from lanepilot.config import load_config
+from lanepilot.base.config import load_config
+from lanepilot.tools.calibrate import segment_angles
 
 
 def _calibrate(*args: str) -> subprocess.CompletedProcess[str]:

@@ -15,8 +15,8 @@ import pytest
 
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import TOPICS
-from lanepilot.health import DEAD_PERIODS, HealthMonitor, TopicHealth
-from lanepilot.top import render
+from lanepilot.tools.health import DEAD_PERIODS, HealthMonitor, TopicHealth
+from lanepilot.tools.top import render
 from tests.pipeline import Run, TestPty
 
 MS = 1_000_000

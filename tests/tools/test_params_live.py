@@ -11,15 +11,15 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from lanepilot.bus.messages import Lanes
+from lanepilot.base.config import ConfigError, HoughParams, SerialConfig, load_config
+from lanepilot.base.messages import Lanes
+from lanepilot.base.protocol import crc16
+from lanepilot.base.schema.pid import PidParams
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import LANES
-from lanepilot.config import ConfigError, HoughParams, SerialConfig, load_config
-from lanepilot.params import toml_set
-from lanepilot.paramserver import validated
-from lanepilot.stages.serial.params import PidParams
-from lanepilot.stages.serial.protocol import crc16
+from lanepilot.stages.paramserver import validated
 from lanepilot.stages.serial.stage import SerialStage
+from lanepilot.tools.params import toml_set
 from tests.pipeline import Run, TestPty
 
 CONFIG_FRAME = re.compile(rb"!([0-9A-F]{2})([A-Z])(-?[0-9.]+)([0-9A-F]{4})\n")

@@ -12,8 +12,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory
 
-from lanepilot.bus.messages import STAGES, Stats
-from lanepilot.recording import read_messages, read_metadata
+from lanepilot.base.messages import STAGES, Stats
+from lanepilot.launch.recording import read_messages, read_metadata
 from tests.pipeline import Run
 
 pytestmark = pytest.mark.slow
@@ -118,8 +118,8 @@ def test_run_record_refuses_in_process(tmp_path: Path) -> None:
 
 
 def test_stage_order_in_header_matches_recording_schema() -> None:
-    from lanepilot.bus.messages import Frame
-    from lanepilot.recording import ros1_schema
+    from lanepilot.base.messages import Frame
+    from lanepilot.launch.recording import ros1_schema
 
     text = ros1_schema(Frame.SPEC)
     assert [line.split()[1] for line in text.splitlines()[1:] if line][6:11] == [f"stamp_{s}" for s in STAGES]

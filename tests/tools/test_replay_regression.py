@@ -24,7 +24,7 @@ import pytest
 import zenoh
 
 from lanepilot.bus.session import BusConfig, hub_config_dict, to_zenoh
-from lanepilot.recording import read_messages, read_metadata
+from lanepilot.launch.recording import read_messages, read_metadata
 from tests.conftest import lane_data_dir
 from tests.pipeline import free_port
 
@@ -151,7 +151,7 @@ def test_replay_publishes_recorded_order_without_the_outputs_of_replayed_stages(
     received: dict[str, list[int]] = {}
     router = zenoh.open(to_zenoh(hub_config_dict(BusConfig(router_endpoint=f"tcp/127.0.0.1:{port}"))))
     try:
-        from lanepilot.recording import topic_for_key
+        from lanepilot.launch.recording import topic_for_key
 
         def on_sample(sample: zenoh.Sample) -> None:
             found = topic_for_key(str(sample.key_expr))
@@ -183,7 +183,7 @@ def test_as_fast_as_possible_replay_of_a_command_topic_loses_nothing(tmp_path: P
     got: list[int] = []
     router = zenoh.open(to_zenoh(hub_config_dict(BusConfig(router_endpoint=f"tcp/127.0.0.1:{port}"))))
     try:
-        from lanepilot.bus.messages import Steering
+        from lanepilot.base.messages import Steering
 
         sub = router.declare_subscriber(f"lanepilot/{vehicle}/tracking/steering",
                                         lambda s: got.append(Steering.decode(s.payload.to_bytes()).header.frame_id))

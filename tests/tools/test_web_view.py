@@ -12,9 +12,9 @@ import cv2
 import numpy as np
 import pytest
 
-from lanepilot.bus.messages import Lanes, Steering
-from lanepilot.config import PreprocessParams
-from lanepilot.view.overlay import RED, draw
+from lanepilot.base.config import PreprocessParams
+from lanepilot.base.messages import Lanes, Steering
+from lanepilot.tools.view.overlay import RED, draw
 from tests.pipeline import Run, TestPty, free_port
 from tests.tools.browser import Browser, WebSocketClient
 
@@ -42,7 +42,12 @@ def _state(port: int) -> dict | None:  # type: ignore[type-arg]
 
 def _newest(port: int) -> int:
     """The newest frame tracking has decided on, as the view server knows it."""
-    return max(r["frame"] for r in _wait(lambda: (_state(port) or {}).get("history"), 10, "history"))
+    return max(r["frame"] for r in _wait(lambda: (_state(port) or {}).get("history"), 30, "history"))
+
+
+WINDOW = 45
+"""Frames (3 s at the runs' 15 fps) compared with and without a stalled client: counted in frames, not
+seconds, so a loaded machine makes the test slower, not different."""
 
 
 def _red_mask(image: np.ndarray) -> np.ndarray:
@@ -87,18 +92,21 @@ def test_web_view_in_chromium_shows_the_traced_lanes_and_a_slow_client_costs_no_
               "frames on the page")
         first = browser.evaluate("[Number(document.getElementById('count').textContent), "
                                  "Number(document.getElementById('frame').textContent)]")
-        _wait(lambda: browser.evaluate("Number(document.getElementById('frame').textContent)") > first[1] + 5, 10,
+        _wait(lambda: browser.evaluate("Number(document.getElementById('frame').textContent)") > first[1] + 5, 30,
               "the frame counter to advance")
 
+        def shown() -> int:
+            return int(browser.evaluate("Number(document.getElementById('count').textContent)"))
+
         baseline_start = _newest(port)
-        time.sleep(4.0)
+        _wait(lambda: _newest(port) > baseline_start + WINDOW, 60, f"{WINDOW} frames before the stalled client")
         slow = WebSocketClient("127.0.0.1", port, "/ws", rcvbuf=4096)
         slow_start = _newest(port)
-        shown_before = browser.evaluate("Number(document.getElementById('count').textContent)")
-        time.sleep(4.0)
-        shown_after = browser.evaluate("Number(document.getElementById('count').textContent)")
+        shown_before = shown()
+        # A stalled client that stalled the others would keep the browser's count where it is until the deadline.
+        _wait(lambda: _newest(port) > slow_start + WINDOW and shown() > shown_before + 10, 60,
+              "a stalled client must not stall the others: the browser's frames to go on")
         slow_end = _newest(port)
-        assert shown_after > shown_before + 10, "a stalled client must not stall the others"
         assert _state(port)["clients"] == 2  # type: ignore[index]
         backlog = 0
         while True:
@@ -110,7 +118,9 @@ def test_web_view_in_chromium_shows_the_traced_lanes_and_a_slow_client_costs_no_
         assert backlog < 20, "only what the kernel's socket buffers held: the server queues nothing"
 
         browser.evaluate("document.getElementById('pause').click()")
-        time.sleep(0.5)
+        # Painted frames, not time: two animation frames after the pause the canvas on screen is the last drawn.
+        browser.evaluate("new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done)))",
+                         await_promise=True)
         frame_id = browser.evaluate("Number(document.getElementById('frame').textContent)")
         rect = browser.evaluate("(() => { const r = document.getElementById('camera').getBoundingClientRect(); "
                                 "return [r.left, r.top, r.width, r.height, window.devicePixelRatio]; })()")
@@ -165,7 +175,9 @@ def test_nothing_is_rendered_while_nobody_watches(tmp_path: Path) -> None:
     try:
         run.wait_up()
         _wait(lambda: _state(port), 30, "the view server")
-        time.sleep(1.5)
+        first = _newest(port)
+        _wait(lambda: _newest(port) >= first + 15, 60, "15 frames decided with nobody watching")
+        assert "someone is watching" not in run.stderr(), "rendered before anybody watched"
         client = WebSocketClient("127.0.0.1", port, "/ws")
         message = client.receive()
         n = struct.unpack(">I", message[:4])[0]
@@ -173,7 +185,8 @@ def test_nothing_is_rendered_while_nobody_watches(tmp_path: Path) -> None:
         camera = cv2.imdecode(np.frombuffer(message[4 + n:4 + n + header["camera"]], np.uint8), cv2.IMREAD_COLOR)
         assert camera.shape == (240, 320, 3) and header["edges"] > 0
         client.close()
-        _wait(lambda: _state(port)["clients"] == 0, 10, "the client to leave")  # type: ignore[index]
+        _wait(lambda: _state(port)["clients"] == 0, 30, "the client to leave")  # type: ignore[index]
+        _wait(lambda: "nobody is watching" in run.stderr(), 30, "rendering to stop")
     finally:
         run.stop()
         run.close()

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from lanepilot.certs import ca_file, role_files
+from lanepilot.deploy.certs import ca_file, role_files
 from tests.pipeline import Run, TestPty
 from tests.twoboard.netns import Host, Lab
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.certs import make_certs
+from lanepilot.deploy.certs import make_certs
 from tests.pipeline import TestPty
 from tests.twoboard.netns import Lab
 

@@ -9,7 +9,8 @@ of what reached board B. Keys are given as suffixes under ``lanepilot/<vehicle>/
 - ``query``: one query per ``--topic``; the replies are in the report;
 - ``queryable``: answers queries on every ``--topic`` with ``--data`` for ``--seconds``;
 - ``subscribe``: writes one JSON line per sample on ``--topic`` (and per liveliness token appearing on
-  ``--token``), with its arrival time on the monotonic clock, to ``--out`` until ``--seconds`` or SIGTERM.
+  ``--token``), with its arrival time on the monotonic clock (and a bus message's frame id), to ``--out``
+  until ``--seconds`` or SIGTERM.
 
 The last two print ``{"ready": true}`` once declared. Every mode ends with one JSON line: whether it
 connected, and what it did or got.
@@ -21,6 +22,7 @@ import argparse
 import json
 import logging
 import signal
+import struct
 import sys
 import threading
 import time
@@ -29,10 +31,10 @@ from typing import Any
 
 import zenoh
 
-from lanepilot.bus.messages import Steering
+from lanepilot.base.messages import Steering
+from lanepilot.base.protocol import value_to_position
 from lanepilot.bus.session import remote_config_dict, to_zenoh
 from lanepilot.bus.topics import KEY_ROOT, STEERING
-from lanepilot.stages.serial.protocol import value_to_position
 
 WIDTH = 320
 MATCH_WAIT_S = 2.0
@@ -111,7 +113,10 @@ def subscribe(session: zenoh.Session, args: argparse.Namespace, keys: list[str],
             seen += 1
 
     def on_sample(sample: zenoh.Sample) -> None:
-        write({"kind": "sample", "key": str(sample.key_expr), "payload": _text(sample.payload, 400)})
+        raw = sample.payload.to_bytes()
+        frame = struct.unpack_from("<Q", raw, 4)[0] if raw[:2] == MAGIC and len(raw) >= HEADER_SIZE else None
+        write({"kind": "sample", "key": str(sample.key_expr), "payload": raw[:400].decode(errors="replace"),
+               "bytes": len(raw), "frame": frame})
 
     def on_token(sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:

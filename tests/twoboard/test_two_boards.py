@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from lanepilot.stages.serial.protocol import position_to_value
+from lanepilot.base.protocol import position_to_value
 from tests.pipeline import Run, TestPty
 from tests.twoboard.boards import LINK_PORT, Background, board, rogue
 from tests.twoboard.netns import Host, Lab, can_run

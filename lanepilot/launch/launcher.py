@@ -1,0 +1,254 @@
+"""One launcher: starts the board's hub and stages, supervises and restarts them, stops them cleanly.
+
+Stages are fresh interpreters (``python -m module``), never forks of this process, which holds a Zenoh
+session. Each runs in its own process group, so the terminal's Ctrl-C reaches only the launcher, which
+then stops the stages in pipeline order with the serial stage last: its final write is a stop. Stages
+ask the kernel to SIGTERM them if the launcher dies, so none is orphaned. The launcher also holds the
+operator's latched arm / emergency-stop state for the serial stage it restarts (``control_latch``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import zenoh
+
+from lanepilot.base.config import AppConfig, dumps_json
+from lanepilot.base.lifecycle import PARENT_ENV, StopFlag
+from lanepilot.bus.session import open_stage_session
+from lanepilot.bus.wiring import HUB, SOURCE, ProcessSpec, stages_for
+from lanepilot.launch.control_latch import ControlLatch
+from lanepilot.launch.monitor import RunMonitor, StatusLine
+from lanepilot.launch.vserial import VirtualSerialPort
+from lanepilot.stages.shell import EXIT_STARTUP
+
+log = logging.getLogger("launcher")
+
+STABLE_RUN_S = 10.0
+DRAIN_S = 0.5
+
+
+def run_dir(vehicle: str) -> Path:
+    base = os.environ.get("XDG_RUNTIME_DIR") or tempfile.gettempdir()
+    path = Path(base) / f"lanepilot-{vehicle}"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@dataclass
+class Managed:
+    spec: ProcessSpec
+    proc: subprocess.Popen[bytes] | None = None
+    started_at: float = 0.0
+    restarts: int = 0
+    backoff_s: float = 0.0
+    restart_at: float | None = None
+    exit_codes: list[int] = field(default_factory=list)
+
+
+class LaunchError(RuntimeError):
+    """The run cannot go on; the message is the one line the user sees."""
+
+
+class Launcher:
+    def __init__(self, config: AppConfig, board: str = "single", trace: Path | None = None,
+                 status: bool = True, companions: frozenset[str] = frozenset()) -> None:
+        self.board = board
+        self.trace = trace
+        # Liveliness names of companions (a recorder) that must be up before the source starts.
+        self.companions = companions
+        self.status = status
+        self.dir = run_dir(config.vehicle)
+        self.vport: VirtualSerialPort | None = None
+        specs = stages_for(board)
+        if any(s.name == "serial" for s in specs) and not config.serial.port:
+            self.vport = VirtualSerialPort(self.dir / "tty", config.serial.protocol)
+            config = dataclasses.replace(
+                config, serial=dataclasses.replace(config.serial, port=self.vport.path, armed=True,
+                                                   ready_timeout_s=0.0))
+            log.info("virtual serial port %s (%s)", self.vport.path, self.vport.device)
+        self.config = config
+        self.config_path = self.dir / f"config-{os.getpid()}.json"
+        self.config_path.write_text(dumps_json(config))
+        self.hub = Managed(HUB)
+        self.stages = [Managed(s) for s in specs]
+        self.stop_flag = StopFlag()
+        self.exit_code = 0
+
+    def _spawn(self, managed: Managed) -> None:
+        cmd = [sys.executable, "-m", managed.spec.module, "--config-json", str(self.config_path)]
+        env = {**os.environ, PARENT_ENV: str(os.getpid())}
+        managed.proc = subprocess.Popen(cmd, env=env, process_group=0)
+        managed.started_at = time.monotonic()
+        managed.restart_at = None
+        log.debug("started %s pid %d", managed.spec.name, managed.proc.pid)
+
+    def run(self) -> int:
+        """Start everything, supervise until the source ends or a signal arrives, stop; exit code."""
+        self._spawn(self.hub)
+        try:
+            with open_stage_session(self.config.bus) as session:
+                monitor = RunMonitor(session, self.config.vehicle, self.trace)
+                latch = (ControlLatch(session, self.config.vehicle, self.config.serial.armed)
+                         if any(m.spec.name == "serial" for m in self.stages) else None)
+                try:
+                    self._start_stages(monitor)
+                    self._supervise(monitor)
+                finally:
+                    self._stop_all()
+                    log.info("%s", monitor.summary())
+                    monitor.close()
+                    if latch is not None:
+                        latch.close()
+        except LaunchError as error:
+            log.error("%s", error)
+            self._stop_all()
+            return EXIT_STARTUP
+        finally:
+            self._stop_process(self.hub)
+            if self.vport is not None:
+                self.vport.close()
+            self.config_path.unlink(missing_ok=True)
+        return self.exit_code
+
+    def _start_stages(self, monitor: RunMonitor) -> None:
+        missing = monitor.wait_alive({"hub"}, self.config.launcher.start_timeout_s)
+        self._check_early_exit([self.hub])
+        if missing:
+            raise LaunchError(f"the Zenoh hub did not come up on {self.config.bus.router_endpoint}")
+        consumers = [m for m in self.stages if m.spec.name != SOURCE]
+        sources = [m for m in self.stages if m.spec.name == SOURCE]
+        for group in (consumers, sources):
+            for managed in group:
+                self._spawn(managed)
+            names = {m.spec.name for m in group} | (set(self.companions) if group is consumers else set())
+            deadline = time.monotonic() + self.config.launcher.start_timeout_s
+            while time.monotonic() < deadline and not self.stop_flag.is_set():
+                missing = monitor.wait_alive(names, 0.1)
+                self._check_early_exit(group)
+                if not missing:
+                    break
+            else:
+                if not self.stop_flag.is_set():
+                    raise LaunchError(f"stages did not come up: {', '.join(sorted(missing))}")
+        log.info("all %d stages up (%s board)", len(self.stages), self.board)
+
+    def _check_early_exit(self, group: list[Managed]) -> None:
+        for managed in group:
+            if managed.proc is not None and (code := managed.proc.poll()) is not None:
+                if managed.spec.name == SOURCE and code == 0:
+                    continue
+                raise LaunchError(f"{managed.spec.name} could not start (exit code {code}); see its message above")
+
+    def _supervise(self, monitor: RunMonitor) -> None:
+        status = StatusLine([m.spec.name for m in self.stages])
+        next_status = time.monotonic() + self.config.launcher.status_interval_s
+        while not self.stop_flag.wait(0.05):
+            now = time.monotonic()
+            for managed in [self.hub, *self.stages]:
+                if self._reap(managed, now):
+                    return
+            if self.status and now >= next_status:
+                next_status = now + self.config.launcher.status_interval_s
+                port_value = self.vport.last_value if self.vport else None
+                log.info("%s", status.render(monitor.snapshot(), port_value))
+        log.info("stopping on %s", signal.Signals(self.stop_flag.signal).name if self.stop_flag.signal else "request")
+
+    def _reap(self, managed: Managed, now: float) -> bool:
+        """Handle one process's exit; True when the whole run should end."""
+        if managed.restart_at is not None:
+            if now >= managed.restart_at:
+                managed.restarts += 1
+                log.warning("restarting %s (restart %d)", managed.spec.name, managed.restarts)
+                self._spawn(managed)
+            return False
+        if managed.proc is None or (code := managed.proc.poll()) is None:
+            return False
+        managed.exit_codes.append(code)
+        if managed.spec.name == SOURCE and code == 0:
+            log.info("source finished; draining")
+            time.sleep(DRAIN_S)
+            return True
+        if code == EXIT_STARTUP:
+            log.error("%s cannot run (exit code %d); stopping", managed.spec.name, code)
+            self.exit_code = EXIT_STARTUP
+            return True
+        ran = now - managed.started_at
+        cfg = self.config.launcher
+        managed.backoff_s = (cfg.restart_backoff_s if ran > STABLE_RUN_S or not managed.backoff_s
+                             else min(managed.backoff_s * 2, cfg.restart_backoff_max_s))
+        managed.restart_at = now + managed.backoff_s
+        log.warning("%s exited with code %d after %.1f s; restarting in %.1f s", managed.spec.name, code, ran,
+                    managed.backoff_s)
+        return False
+
+    def _stop_process(self, managed: Managed) -> None:
+        proc = managed.proc
+        if proc is None or proc.poll() is not None:
+            return
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(self.config.launcher.stop_timeout_s)
+        except subprocess.TimeoutExpired:
+            log.warning("%s did not stop in %.1f s; killing it", managed.spec.name,
+                        self.config.launcher.stop_timeout_s)
+            proc.kill()
+            proc.wait()
+
+    def _stop_all(self) -> None:
+        """Upstream first, serial last, so the final bytes on the wire are a stop."""
+        upstream = [m for m in self.stages if m.spec.name != "serial"]
+        for managed in upstream:
+            if managed.proc is not None and managed.proc.poll() is None:
+                managed.proc.send_signal(signal.SIGTERM)
+        for managed in upstream:
+            self._stop_process(managed)
+        for managed in self.stages:
+            if managed.spec.name == "serial":
+                self._stop_process(managed)
+                code = managed.proc.returncode if managed.proc is not None else None
+                if code is not None and code < 0 and self.vport is None:
+                    self._fallback_stop()
+
+    def _fallback_stop(self) -> None:
+        """The serial stage died without its own stop: write one from here."""
+        from lanepilot.base.protocol import STOP_VALUE, Encoder
+        from lanepilot.stages.serial.port import PortLink
+
+        cfg = self.config.serial
+        link = PortLink(cfg.port, cfg.baud, cfg.write_timeout_s, 0.0, cfg.reconnect_max_s)
+        if link.try_open(time.monotonic()):
+            link.write(Encoder(cfg.protocol).encode(STOP_VALUE))
+            link.close()
+            log.warning("serial stage was killed; the launcher wrote the stop")
+
+
+def publish_control(config: AppConfig, command: str, origin: str) -> None:
+    """``lanepilot arm`` / ``disarm`` / ``stop``: one control message to a running car."""
+    from lanepilot.base.messages import CONTROL_COMMANDS, Control
+    from lanepilot.bus.topics import CONTROL
+
+    msg = Control(command=CONTROL_COMMANDS.index(command), origin=origin.encode())
+    with open_stage_session(config.bus) as session:
+        pub = session.declare_publisher(CONTROL.key(config.vehicle), congestion_control=zenoh.CongestionControl.BLOCK,
+                                        express=True, priority=zenoh.Priority.REAL_TIME)
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            if pub.matching_status.matching:
+                break
+            time.sleep(0.02)
+        else:
+            raise LaunchError(f"no running lanepilot serial stage found for vehicle {config.vehicle!r}")
+        for _ in range(3):
+            msg.header.publish_ns = time.monotonic_ns()
+            pub.put(msg.encode())
+            time.sleep(0.02)

@@ -1,0 +1,250 @@
+"""``lanepilot calibrate IMAGE-OR-SOURCE``: fit the ROI and the angle bands to a real camera.
+
+It runs the configured preprocess and Hough on a few frames (one image, or the first frames of a
+video, camera or the synthetic road: ``--samples``) at the working size, measures every segment's angle with the
+project's convention (``a = degrees(atan2(y2 - y1, x2 - x1))``, x2 >= x1, y down), and suggests:
+
+- each band as the length-weighted 10th..90th percentile of that side's angles, widened by ``--margin``
+  degrees (the paper's bands are -50..-25 and 25..55);
+- the ROI's top row a little below where the two fitted lanes meet (the vanishing point), because
+  above it there is no lane to find.
+
+Segments are collected below the ROI's top row at full width with generous bands (15..80 degrees either
+way; flatter lines are never lanes seen from a forward camera), so narrow bands or a narrow trapezoid
+do not hide the lines that would correct them; the lanes are extrapolated up to their vanishing point.
+The overlay PNG shows the suggested ROI (yellow), both bands as wedges at the lanes' feet (red left,
+green right), and the segments coloured by side. ``--write-profile`` saves the result as a camera profile (``--camera
+FILE.toml``); ``--config FILE --save`` writes it into a config file instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from lanepilot.base.config import AppConfig, ConfigError
+
+log = logging.getLogger("calibrate")
+
+WIDE_LEFT = (-80.0, -15.0)
+WIDE_RIGHT = (15.0, 80.0)
+LOW_Q, HIGH_Q = 0.10, 0.90
+MIN_SEGMENTS = 3
+ROI_BELOW_VP = 0.04
+"""The suggested ROI starts this fraction of the height below the vanishing point."""
+
+
+@dataclass(frozen=True)
+class Suggestion:
+    left_band_deg: tuple[float, float]
+    right_band_deg: tuple[float, float]
+    roi_top_fraction: float
+    vanishing_point: tuple[float, float] | None
+    n_left: int
+    n_right: int
+    notes: tuple[str, ...]
+
+    def profile(self, config: AppConfig) -> dict[str, dict[str, Any]]:
+        """The camera-profile overlay: working size, ROI and bands."""
+        return {
+            "capture": {"width": config.capture.width, "height": config.capture.height},
+            "preprocess": {"roi_top_fraction": self.roi_top_fraction,
+                           "roi_top_width_fraction": config.preprocess.roi_top_width_fraction,
+                           "roi_bottom_width_fraction": config.preprocess.roi_bottom_width_fraction},
+            "hough": {"left_band_deg": list(self.left_band_deg), "right_band_deg": list(self.right_band_deg)},
+        }
+
+
+def segment_angles(segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angles (degrees, the project's convention) and lengths of (N, 4) segments."""
+    seg = segments.reshape(-1, 4).astype(float)
+    flip = seg[:, 2] < seg[:, 0]
+    seg[flip] = seg[flip][:, [2, 3, 0, 1]]
+    dx, dy = seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]
+    return np.degrees(np.arctan2(dy, dx)), np.hypot(dx, dy)
+
+
+def _weighted_percentile(values: np.ndarray, weights: np.ndarray, q: float) -> float:
+    order = np.argsort(values)
+    cumulative = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(cumulative, q * cumulative[-1])])
+
+
+def _band(angles: np.ndarray, lengths: np.ndarray, limits: tuple[float, float], margin: float) -> tuple[float, float]:
+    low = _weighted_percentile(angles, lengths, LOW_Q) - margin
+    high = _weighted_percentile(angles, lengths, HIGH_Q) + margin
+    return round(max(limits[0], low), 1), round(min(limits[1], high), 1)
+
+
+def _fit(segments: np.ndarray, lengths: np.ndarray) -> tuple[float, float] | None:
+    """Length-weighted slope and intercept of one side's segments."""
+    if len(segments) == 0:
+        return None
+    s = segments.astype(float)
+    dx = s[:, 2] - s[:, 0]
+    keep = np.abs(dx) > 1e-6
+    if not keep.any():
+        return None
+    slopes = (s[keep, 3] - s[keep, 1]) / dx[keep]
+    intercepts = s[keep, 1] - slopes * s[keep, 0]
+    w = lengths[keep]
+    return float(np.average(slopes, weights=w)), float(np.average(intercepts, weights=w))
+
+
+def suggest(segments: np.ndarray, height: int, current: AppConfig, margin: float = 5.0) -> Suggestion:
+    """Bands and ROI from the segments of the calibration frames."""
+    angles, lengths = segment_angles(segments)
+    seg = segments.reshape(-1, 4)
+    left = (angles >= WIDE_LEFT[0]) & (angles <= WIDE_LEFT[1])
+    right = (angles >= WIDE_RIGHT[0]) & (angles <= WIDE_RIGHT[1])
+    notes: list[str] = []
+    bands = []
+    for name, mask, limits, now in (("left", left, (-89.0, -1.0), current.hough.left_band_deg),
+                                    ("right", right, (1.0, 89.0), current.hough.right_band_deg)):
+        if mask.sum() < MIN_SEGMENTS:
+            notes.append(f"only {int(mask.sum())} {name} segments: {name} band kept at {list(now)}")
+            bands.append(tuple(now))
+        else:
+            bands.append(_band(angles[mask], lengths[mask], limits, margin))
+    vp = None
+    roi = current.preprocess.roi_top_fraction
+    fits = _fit(seg[left], lengths[left]), _fit(seg[right], lengths[right])
+    if fits[0] is not None and fits[1] is not None and abs(fits[0][0] - fits[1][0]) > 1e-6:
+        (m1, b1), (m2, b2) = fits
+        x = (b2 - b1) / (m1 - m2)
+        y = m1 * x + b1
+        if 0 <= y < height:
+            vp = (round(x, 1), round(y, 1))
+            roi = round(min(0.9, max(0.0, y / height + ROI_BELOW_VP)), 2)
+        else:
+            notes.append(f"the lanes meet off the frame (row {y:.0f}): ROI kept at {roi}")
+    else:
+        notes.append(f"no vanishing point: ROI kept at {roi}")
+    return Suggestion(bands[0], bands[1], roi, vp, int(left.sum()), int(right.sum()), tuple(notes))  # type: ignore[arg-type]
+
+
+def collect_segments(config: AppConfig, source: str, frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Segments from the first ``frames`` frames (the ROI's rows at full width, wide bands), and the last
+    frame for the overlay."""
+    from lanepilot.stages.capture.source import SourceError, resize_to
+    from lanepilot.stages.capture.sources import open_source
+    from lanepilot.stages.hough.core import detect_lanes
+    from lanepilot.stages.preprocess.core import Preprocessor
+
+    pre = Preprocessor(dataclasses.replace(config.preprocess, roi_top_width_fraction=1.0,
+                                           roi_bottom_width_fraction=1.0))
+    hough = dataclasses.replace(config.hough, left_band_deg=WIDE_LEFT, right_band_deg=WIDE_RIGHT)
+    try:
+        opened = open_source(source, seed=config.capture.seed)
+    except SourceError as error:
+        raise ConfigError(str(error)) from None
+    found: list[np.ndarray] = []
+    image = None
+    with opened:
+        for _ in range(frames):
+            shot = opened.read()
+            if shot is None:
+                break
+            image = resize_to(shot.image, config.capture.width, config.capture.height)
+            found.append(np.asarray(detect_lanes(pre(image), hough).segments).reshape(-1, 4))
+    if image is None:
+        raise ConfigError(f"{source}: no frame to calibrate on")
+    return (np.concatenate(found) if found else np.empty((0, 4), int)), image
+
+
+def _wedge(foot: tuple[float, float], band: tuple[float, float], length: float, upward_left: bool) -> np.ndarray:
+    points = [foot]
+    for angle in band:
+        dx, dy = math.cos(math.radians(angle)), math.sin(math.radians(angle))
+        if upward_left:
+            dx, dy = -dx, -dy
+        points.append((foot[0] + dx * length, foot[1] + dy * length))
+    return np.array(points, dtype=np.int32)
+
+
+def overlay(image: np.ndarray, segments: np.ndarray, result: Suggestion, config: AppConfig) -> np.ndarray:
+    """The frame with the suggested ROI, both bands as wedges and the segments by side."""
+    from lanepilot.tools.view.overlay import roi_polygon
+
+    out = image.copy()
+    height, width = out.shape[:2]
+    angles, _ = segment_angles(segments)
+    for (x1, y1, x2, y2), angle in zip(segments.reshape(-1, 4), angles, strict=True):
+        in_left = result.left_band_deg[0] <= angle <= result.left_band_deg[1]
+        in_right = result.right_band_deg[0] <= angle <= result.right_band_deg[1]
+        color = (255, 128, 0) if in_left else (0, 200, 255) if in_right else (128, 128, 128)
+        cv2.line(out, (int(x1), int(y1)), (int(x2), int(y2)), color, 1)
+    shade = out.copy()
+    length = height * 0.6
+    cv2.fillPoly(shade, [_wedge((width * 0.2, height - 1), result.left_band_deg, length, False)], (0, 0, 255))
+    cv2.fillPoly(shade, [_wedge((width * 0.8, height - 1), result.right_band_deg, length, True)], (0, 200, 0))
+    out = cv2.addWeighted(shade, 0.35, out, 0.65, 0)
+    params = dataclasses.replace(config.preprocess, roi_top_fraction=result.roi_top_fraction)
+    cv2.polylines(out, [roi_polygon(width, height, int(result.roi_top_fraction * height), params)], True,
+                  (0, 220, 255), 1)
+    if result.vanishing_point is not None:
+        cv2.drawMarker(out, tuple(int(v) for v in result.vanishing_point), (255, 0, 255), cv2.MARKER_CROSS, 12, 2)
+    return out
+
+
+def _toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
+    from lanepilot.tools.params import toml_value
+
+    lines = [f"# Camera profile from `lanepilot calibrate {source}`: {result.n_left} left and {result.n_right} right",
+             "# segments; bands are their 10..90th angle percentiles plus a margin, the ROI starts below the",
+             "# vanishing point."]
+    for section, values in result.profile(config).items():
+        lines.append(f"\n[{section}]")
+        lines += [f"{key} = {toml_value(value)}" for key, value in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from lanepilot.base.options import config_from_args
+    from lanepilot.tools.params import save
+
+    config = config_from_args(args)
+    segments, image = collect_segments(config, args.image, args.samples)
+    result = suggest(segments, image.shape[0], config, args.margin)
+    cv2.imwrite(str(args.out), overlay(image, segments, result, config))
+    sys.stdout.write(
+        f"{len(segments)} segments ({result.n_left} left, {result.n_right} right) on {args.image}\n"
+        f"hough.left_band_deg = {list(result.left_band_deg)}   (now {list(config.hough.left_band_deg)})\n"
+        f"hough.right_band_deg = {list(result.right_band_deg)}   (now {list(config.hough.right_band_deg)})\n"
+        f"preprocess.roi_top_fraction = {result.roi_top_fraction}   (now {config.preprocess.roi_top_fraction})"
+        f"{f'; vanishing point at {result.vanishing_point}' if result.vanishing_point else ''}\n"
+        f"overlay written to {args.out}\n")
+    for note in result.notes:
+        sys.stdout.write(f"note: {note}\n")
+    if args.write_profile is not None:
+        args.write_profile.write_text(_toml_profile(result, config, args.image))
+        sys.stdout.write(f"camera profile written to {args.write_profile} (use --camera {args.write_profile})\n")
+    if args.save:
+        if args.config is None:
+            raise ConfigError("--save writes into the --config file; give one")
+        save(args.config, result.profile(config))
+        sys.stdout.write(f"saved into {args.config}\n")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from lanepilot.base.options import add_config_flags
+
+    cal = sub.add_parser("calibrate", help="overlay the ROI and angle bands on a real frame and suggest better ones")
+    cal.add_argument("image", help="an image, a video, camera:N, picamera or synthetic")
+    add_config_flags(cal)
+    cal.add_argument("--out", type=Path, default=Path("calibration.png"), help="overlay PNG to write")
+    cal.add_argument("--samples", type=int, default=10, help="frames of a video or camera to collect segments from")
+    cal.add_argument("--margin", type=float, default=5.0, help="degrees added on each side of a band")
+    cal.add_argument("--write-profile", type=Path, metavar="FILE.toml", help="save the result as a camera profile")
+    cal.add_argument("--save", action="store_true", help="write the result into the --config file")
+    cal.set_defaults(func=cmd_calibrate)

@@ -1,0 +1,63 @@
+"""The labelled mode of ``lanepilot eval``: discover, run per source, report, write the folder."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+
+from lanepilot.base.config import AppConfig, ConfigError
+
+from .labels import discover
+from .plots import error_histogram
+from .report import format_table, write_overlays, write_results
+from .runner import camera_for, run_sources
+
+__all__ = ["image_size", "run_labelled"]
+
+log = logging.getLogger(__name__)
+
+
+def image_size(path: Path) -> tuple[int, int] | None:
+    """(width, height) of an image file, or None when it is missing or unreadable."""
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    return None if image is None else (image.shape[1], image.shape[0])
+
+
+def run_labelled(
+    args: argparse.Namespace, config_for: Callable[[argparse.Namespace, str], AppConfig], root: Path
+) -> int:
+    if not root.is_dir():
+        raise ConfigError(f"{root}: no such data folder (give PATH or set LANEPILOT_DATA)")
+    frames = discover(root, image_size)
+    if args.source:
+        frames = [f for f in frames if f.source in set(args.source)]
+    if not frames:
+        raise ConfigError(f"{root}: no labelled frames found")
+
+    def configure(source: str) -> tuple[str, AppConfig]:
+        camera = camera_for(source, args.camera)
+        return camera, config_for(args, camera)
+
+    runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance)
+    summaries = [run.summary for run in runs]
+    table = format_table(summaries)
+    sys.stdout.write(f"preset {args.preset}, tolerance {100 * args.tolerance:g}% of width\n{table}\n")
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "preset": args.preset,
+        "camera": {run.source: run.camera for run in runs},
+        "tolerance": args.tolerance,
+        "data": str(root),
+    }
+    write_results(out / "results.json", runs, root, meta)
+    write_overlays(out / "failures", [r for r in runs if "+" not in r.source], root)
+    error_histogram(out / "errors.png", summaries, f"lateral error, preset {args.preset}")
+    (out / "table.txt").write_text(table + "\n", encoding="utf-8")
+    log.info("wrote %s (results.json, table.txt, errors.png, failures/)", out)
+    return 0

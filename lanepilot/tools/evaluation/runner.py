@@ -1,0 +1,199 @@
+"""Run a detector over labelled frames, one source at a time, and score every frame once.
+
+Each source gets its own config (preset, then the source's camera profile, then the user's file and
+flags), chosen before its first frame and never changed per frame. Where frames form a sequence
+(frames of one video, in order) the lanes can also be run through the tracking stage's Kalman core,
+scored separately, since a tracker is only meaningful across consecutive frames.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+
+from lanepilot.base.config import AppConfig
+
+from .detector import Detection, Detector
+from .labels import FrameLabel, group_by_source
+from .scoring import DEFAULT_TOLERANCE, FrameScore, Prediction, SourceSummary, score_frame, summarize
+
+__all__ = ["CAMERA_FOR_SOURCE", "FrameResult", "Progress", "SourceRun", "camera_for", "run_sources"]
+
+log = logging.getLogger(__name__)
+
+# The camera profile of each known source; anything else runs with the paper's.
+CAMERA_FOR_SOURCE = {"tusimple": "tusimple", "culane": "culane", "tape": "tape", "held-out-dashcam": "dashcam"}
+TRACKED_SUFFIX = "+tracking"
+
+
+def camera_for(source: str, override: str | None) -> str:
+    """The camera profile a source runs with: the user's choice for every source, else the source's own."""
+    if override and override != "auto":
+        return override
+    return CAMERA_FOR_SOURCE.get(source, "paper")
+
+
+@dataclass
+class FrameResult:
+    """One frame: its label, what was predicted at the label's rows, its score and the detection."""
+
+    label: FrameLabel
+    prediction: Prediction
+    score: FrameScore
+    ms: float
+    detection: Detection | None = field(default=None, repr=False)
+
+    def record(self, root: Path) -> dict[str, Any]:
+        """The frame's record for ``results.json``."""
+        try:
+            image = str(self.label.image.relative_to(root))
+        except ValueError:
+            image = str(self.label.image)
+        rows = {}
+        for i, row in enumerate(self.label.rows):
+            rows[str(row.y)] = {
+                "x_left": _round(self.prediction.x_left[i]),
+                "x_right": _round(self.prediction.x_right[i]),
+                "label_x_left": row.x_left,
+                "label_x_right": row.x_right,
+            }
+        s = self.score
+        return {
+            "image": image,
+            "source": self.label.source,
+            "label_format": self.label.label_format,
+            "rows": rows,
+            "found_left": s.found_left,
+            "found_right": s.found_right,
+            "both_found": s.both,
+            "all_labelled_found": s.all_found,
+            "error_pct": _round(s.error_pct, 3),
+            "ms": round(self.ms, 3),
+        }
+
+
+def _round(value: float | None, digits: int = 1) -> float | None:
+    return None if value is None else round(value, digits)
+
+
+@dataclass
+class SourceRun:
+    """One source's results: the camera profile it ran with, its frames and its summary."""
+
+    source: str
+    camera: str
+    frames: list[FrameResult]
+    summary: SourceSummary
+
+
+class Progress:
+    """Progress as log lines: at most one every ``interval_s``, and always the last."""
+
+    def __init__(self, total: int, interval_s: float = 2.0) -> None:
+        self.total = total
+        self.done = 0
+        self._interval = interval_s
+        self._last = time.monotonic()
+        self._start = self._last
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        now = time.monotonic()
+        if self.done == self.total or now - self._last >= self._interval:
+            self._last = now
+            filled = int(20 * self.done / max(1, self.total))
+            log.info(
+                "[%s%s] %d/%d frames, %.1f s (%s)",
+                "#" * filled,
+                "." * (20 - filled),
+                self.done,
+                self.total,
+                now - self._start,
+                what,
+            )
+
+
+def predict(label: FrameLabel, detection: Detection) -> Prediction:
+    """The detection's x at the label's rows."""
+    return Prediction(
+        x_left=tuple(detection.x_at("left", row.y) for row in label.rows),
+        x_right=tuple(detection.x_at("right", row.y) for row in label.rows),
+    )
+
+
+def _tracked(label: FrameLabel, detection: Detection, tracker: Any) -> Prediction:
+    out = tracker.update(detection.left, detection.right)
+    sx = detection.image_size[0] / detection.work_size[0]
+    sy = detection.image_size[1] / detection.work_size[1]
+
+    def at(line: Any, y: float) -> float | None:
+        return None if line is None else float(line.x_at(y / sy) * sx)
+
+    return Prediction(
+        x_left=tuple(at(out.left, row.y) for row in label.rows),
+        x_right=tuple(at(out.right, row.y) for row in label.rows),
+    )
+
+
+def run_sources(
+    frames: Sequence[FrameLabel],
+    config_for: Callable[[str], tuple[str, AppConfig]],
+    *,
+    track: bool = False,
+    tolerance: float = DEFAULT_TOLERANCE,
+) -> list[SourceRun]:
+    """Detect and score every frame, grouped by source; ``config_for(source)`` gives (camera, config).
+
+    With ``track``, sources whose frames form sequences get a second run, ``<source>+tracking``,
+    scoring the tracking stage's lanes (the tracker restarts at each new sequence).
+    """
+    groups = group_by_source(frames)
+    progress = Progress(sum(len(g) for g in groups.values()))
+    runs = []
+    for source, labels in groups.items():
+        camera, config = config_for(source)
+        detector = Detector(config)
+        log.info("%s: %d frames, camera profile %s, %dx%d", source, len(labels), camera, *detector.size)
+        results: list[FrameResult] = []
+        tracked: list[FrameResult] = []
+        tracker: Any = None
+        sequence = None
+        for label in labels:
+            image = cv2.imread(str(label.image), cv2.IMREAD_COLOR)
+            if image is None:
+                log.warning("%s: unreadable image, skipped", label.image)
+                progress.step(source)
+                continue
+            detection = detector(image)
+            prediction = predict(label, detection)
+            score = score_frame(label, prediction, tolerance)
+            results.append(FrameResult(label, prediction, score, detection.ms, detection))
+            if track and label.sequence:
+                if label.sequence != sequence:
+                    tracker, sequence = _new_tracker(config, detector), label.sequence
+                tp = _tracked(label, detection, tracker)
+                tracked.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
+            progress.step(source)
+        runs.append(SourceRun(source, camera, results, _summary(source, results)))
+        if tracked:
+            name = source + TRACKED_SUFFIX
+            runs.append(SourceRun(name, camera, tracked, _summary(name, tracked)))
+    return runs
+
+
+def _summary(source: str, results: Sequence[FrameResult]) -> SourceSummary:
+    return summarize(source, [r.score for r in results], [r.ms for r in results])
+
+
+def _new_tracker(config: AppConfig, detector: Detector) -> Any:
+    # Imported here: the tracking core loads filterpy and scipy (about a second), needed only now.
+    from lanepilot.stages.tracking.core import LaneTracker
+
+    width, height = detector.size
+    return LaneTracker(config.tracking, width, height, detector.roi_top())

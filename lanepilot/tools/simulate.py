@@ -1,0 +1,181 @@
+"""``lanepilot sim``: drive the simulated car with the whole real pipeline (argument parsing only).
+
+The work is in ``lanepilot.sim`` (imported when the command runs, so the CLI stays quick to start):
+the track, world and closed loop, the runner that starts the stages through the launcher, and the
+outputs. Exit code: 0 when every run completed without a lane departure, 3 when a car did not (the
+run itself worked), 1 when a run failed (the pipeline did not come up, the world raised), 2 for bad
+arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from lanepilot.base.config import ConfigError, load_config, parse_override
+
+log = logging.getLogger("sim")
+
+DEFAULT_TRACK = "oval"
+EXIT_CAR = 3
+EXIT_FAILED = 1
+
+
+def _pid(text: str) -> tuple[float, float, float]:
+    try:
+        kp, ki, kd = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KP,KI,KD, e.g. 0.6,0,0.05") from None
+    return kp, ki, kd
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``lanepilot sim``; sets ``func(args) -> exit code``."""
+    p = subparsers.add_parser("sim", help="drive a simulated car around a track with the whole pipeline",
+                              description="Closed loop: simulated camera -> capture -> preprocess -> hough -> "
+                                          "tracking -> serial (pty) -> firmware host build -> simulated car.")
+    what = p.add_argument_group("what to drive")
+    what.add_argument("--track", default=DEFAULT_TRACK, metavar="NAME|FILE",
+                      help=f"a built-in track or a .toml/.json track file (default {DEFAULT_TRACK}; --list)")
+    what.add_argument("--all", action="store_true", help="every built-in track, then a table")
+    what.add_argument("--list", action="store_true", help="list the built-in tracks and exit")
+    what.add_argument("--laps", type=int, help="override a loop's number of laps")
+    how = p.add_argument_group("how")
+    how.add_argument("--fps", type=float, default=30.0, help="camera frame rate (6 = the paper's Pi 3B; default 30)")
+    how.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
+                     help="lockstep: deterministic, as fast as the pipeline goes (default); realtime: wall clock")
+    how.add_argument("--latency-frames", type=int, default=0, metavar="N",
+                     help="lockstep: commands reach the firmware N frames after their frame")
+    how.add_argument("--smoothing", choices=("none", "paa", "kalman"), help="which position drives (default: preset)")
+    how.add_argument("--no-steer", action="store_true", help="feed the firmware a constant straight-ahead command")
+    how.add_argument("--pid", type=_pid, metavar="KP,KI,KD", help="firmware gains for this run (default: built in)")
+    how.add_argument("--seed", type=int, default=0, help="sensor and motor noise seed")
+    car = p.add_argument_group("camera and car")
+    car.add_argument("--camera-height", type=float, metavar="M", help="camera height above the floor (0.22)")
+    car.add_argument("--camera-pitch", type=float, metavar="DEG", help="camera pitch down (14)")
+    car.add_argument("--mismatch", type=float, metavar="FRACTION", help="right motor faster by this fraction (0.02)")
+    car.add_argument("--motor-noise", type=float, metavar="FRACTION", help="wheel speed noise (0.01)")
+    out = p.add_argument_group("outputs")
+    out.add_argument("--out", type=Path, help="output folder (default runs/sim/<time>-<track>)")
+    out.add_argument("--no-video", action="store_true", help="skip the annotated video")
+    out.add_argument("--record", type=Path, metavar="FILE", help="record every topic of the run to MCAP (one track)")
+    out.add_argument("--record-exclude", metavar="TOPICS", help="record all topics but these, comma-separated")
+    pipe = p.add_argument_group("pipeline")
+    pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
+    pipe.add_argument("--preset", help="algorithm values (default paper)")
+    pipe.add_argument("--camera", help="camera profile (default paper; smallcar is this camera's for --preset robust)")
+    pipe.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
+    pipe.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config key")
+    pipe.add_argument("--router", metavar="ENDPOINT", help="Zenoh router endpoint (default: a free loopback port)")
+    pipe.add_argument("--stage-log-level", default="WARNING", help="log level of the stage processes")
+    faults = p.add_argument_group("faults and limits")
+    faults.add_argument("--stall-serial-at", type=float, metavar="SECONDS",
+                        help="freeze the serial stage at this simulated time (the firmware watchdog must stop the car)")
+    faults.add_argument("--decision-timeout", type=float, default=2.0, metavar="SECONDS",
+                        help="lockstep: give up waiting for a frame's decision after this long")
+    p.set_defaults(func=cmd_sim)
+
+
+def _base_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    flags: dict[str, Any] = {}
+    if args.smoothing:
+        flags.setdefault("tracking", {})["smoothing"] = args.smoothing
+    if args.protocol:
+        flags.setdefault("serial", {})["protocol"] = args.protocol
+    for text in args.set:
+        section, key, value = parse_override(text)
+        flags.setdefault(section, {})[key] = value
+    return load_config(args.config, preset=args.preset, camera=args.camera, overrides=flags)
+
+
+def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from lanepilot.sim.options import SimOptions
+    from lanepilot.sim.world import WorldParams
+
+    params = WorldParams()
+    mount = dataclasses.replace(
+        params.mount, **{k: v for k, v in (("height_m", args.camera_height), ("pitch_deg", args.camera_pitch))
+                         if v is not None})
+    vehicle = dataclasses.replace(
+        params.vehicle,
+        **{k: v for k, v in (("mismatch", args.mismatch), ("noise", args.motor_noise)) if v is not None})
+    world = dataclasses.replace(params, mount=mount, vehicle=vehicle, seed=args.seed)
+    try:
+        return SimOptions(fps=args.fps, clock=args.clock, latency_frames=args.latency_frames, no_steer=args.no_steer,
+                          laps=args.laps, world=world, pid=args.pid, decision_timeout_s=args.decision_timeout,
+                          video=not args.no_video, stall_serial_at_s=args.stall_serial_at)
+    except ValueError as error:
+        raise ConfigError(str(error)) from None
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from lanepilot.sim.track import TrackError, builtin_tracks, load_track
+
+    try:
+        if args.list:
+            for track in builtin_tracks():
+                log.info("%-14s %6.0f m  %s: %s", track.name, track.length_m, track.title,
+                         ", ".join(track.conditions()))
+            return 0
+        tracks = builtin_tracks() if args.all else [load_track(args.track)]
+    except TrackError as error:
+        raise ConfigError(str(error)) from None
+    base = _base_config(args)
+    options = _options(args)
+    if options.pid is not None and base.serial.protocol != "framed":
+        raise ConfigError("--pid sets the gains with the firmware's config frames, which need the framed protocol")
+    os.environ["LANEPILOT_LOG"] = args.stage_log_level
+    label = "all" if args.all else tracks[0].name
+    out = args.out or Path("runs") / "sim" / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
+    if args.record and args.all:
+        raise ConfigError("--record records one run; give --track instead of --all")
+    if args.all:
+        from lanepilot.sim.batch import run_all, table
+
+        summaries = run_all(tracks, options, base, out, router=args.router)
+        for line in table(summaries).splitlines():
+            log.info("%s", line)
+        log.info("outputs in %s", out)
+        return _exit_code(summaries)
+    from lanepilot.sim.report import summary_text
+    from lanepilot.sim.runner import run_track
+
+    result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
+                       record_exclude=args.record_exclude)
+    for line in summary_text(result.summary).splitlines():
+        log.info("%s", line)
+    log.info("outputs in %s", out)
+    return _exit_code([result.summary])
+
+
+def _exit_code(summaries: list[dict[str, Any]]) -> int:
+    if any(s["end"] in ("error", "interrupted") or s["end"].startswith(("pipeline", "never")) for s in summaries):
+        return EXIT_FAILED
+    if all(s["completed"] and not s["departures"] for s in summaries):
+        return 0
+    return EXIT_CAR
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m lanepilot.tools.simulate``: the same command without the main CLI."""
+    from lanepilot.base.lifecycle import setup_logging
+
+    parser = argparse.ArgumentParser(prog="lanepilot")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["sim", *(argv if argv is not None else sys.argv[1:])])
+    setup_logging("lanepilot")
+    try:
+        return int(args.func(args))
+    except ConfigError as error:
+        log.error("%s", error)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

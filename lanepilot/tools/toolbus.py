@@ -1,0 +1,43 @@
+"""How a tool (top, param, view) joins a car's bus: as a local client, or from another machine.
+
+On the car itself a tool is one more client of the board's router, like a stage. From a laptop it
+connects to a board's hub over ``--connect tls/HOST:PORT`` with the ``viewer`` certificate of
+``lanepilot certs --viewer-host``: the hub's access control lets that role watch everything and put
+parameters, never commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import zenoh
+
+from lanepilot.base.config import AppConfig
+from lanepilot.bus.session import remote_config_dict, stage_config_dict, to_zenoh
+
+
+def add_remote_flags(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--connect", metavar="ENDPOINT",
+                        help="join a car's hub from another machine, e.g. tls/board-b.local:7448")
+    parser.add_argument("--certs", type=Path, metavar="DIR",
+                        help="with --connect: folder of `lanepilot certs` (ca.pem, viewer.pem, viewer.key)")
+
+
+def open_tool_session(args: argparse.Namespace, config: AppConfig, timeout_s: float = 5.0) -> zenoh.Session:
+    """A session that gives up after ``timeout_s`` (a stage waits for its router forever; a tool run by
+    hand against a car that is not running must say so)."""
+    endpoint = getattr(args, "connect", None)
+    if endpoint:
+        certs: Path | None = getattr(args, "certs", None)
+        files = (str(certs / "ca.pem"), str(certs / "viewer.pem"), str(certs / "viewer.key")) if certs else ("", "", "")
+        conf = remote_config_dict(endpoint, *files, timeout_ms=int(timeout_s * 1000))
+    else:
+        endpoint = config.bus.router_endpoint
+        conf = stage_config_dict(config.bus)
+        conf["connect"].update({"timeout_ms": int(timeout_s * 1000), "exit_on_failure": True})
+    try:
+        return zenoh.open(to_zenoh(conf))
+    except zenoh.ZError as error:
+        raise RuntimeError(f"cannot reach the car's Zenoh hub at {endpoint} (is lanepilot running?): "
+                           f"{str(error).splitlines()[0] if str(error) else type(error).__name__}") from None
