@@ -104,19 +104,24 @@ class Background:
 
 
 class Probe(Background):
-    """A subscriber on board B's side (a plain client of B's own hub): what actually reached board B."""
+    """A subscriber on a board's side (a plain client of that board's own hub, board B's unless told):
+    what actually reached that board."""
 
-    def __init__(self, tmp: Path, lab: Lab, certs: Path, b: Run, topics: Sequence[str],
-                 tokens: Sequence[str] = ()) -> None:
+    def __init__(self, tmp: Path, lab: Lab, certs: Path, run: Run, topics: Sequence[str],
+                 tokens: Sequence[str] = (), host: str = "b") -> None:
         self.out = tmp / f"probe-{uuid.uuid4().hex[:6]}.jsonl"
         args = ["--mode", "subscribe", "--out", str(self.out)]
         args += [a for t in topics for a in ("--topic", t)] + [a for t in tokens for a in ("--token", t)]
-        super().__init__(lab, certs, None, b.vehicle, *args, host="b", local=b)
+        super().__init__(lab, certs, None, run.vehicle, *args, host=host, local=run)
 
     def records(self) -> list[dict[str, Any]]:
         if not self.out.exists():
             return []
         return [json.loads(line) for line in self.out.read_text().splitlines() if line.endswith("}")]
+
+    def frames(self) -> set[int]:
+        """Frame ids of the bus messages that arrived."""
+        return {r["frame"] for r in self.records() if r["kind"] == "sample" and r["frame"] is not None}
 
     def samples(self, payload: str) -> set[str]:
         """Keys (suffixes after lanepilot/<vehicle>/) on which a sample with this payload arrived."""

@@ -16,7 +16,7 @@ import pytest
 
 from lanepilot.base.protocol import position_to_value
 from tests.pipeline import Run, TestPty
-from tests.twoboard.boards import LINK_PORT, Background, board, rogue
+from tests.twoboard.boards import LINK_PORT, Background, Probe, board, rogue
 from tests.twoboard.netns import Host, Lab, can_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
@@ -67,22 +67,35 @@ def test_shaped_link_holds_30_fps_without_drops(tmp_path: Path, lab: Lab, certs:
     fps, frames = 30, 240
     lab.hosts["a"].shape(rate)
     b = board(tmp_path, lab, certs, "B", "tbf", serial=pty)
-    a = None
+    a = sent = crossed = None
     try:
         b.wait_up()
+        crossed = Probe(tmp_path, lab, certs, b, ["preprocess/edges"])
         a = board(tmp_path, lab, certs, "A", "tbf", "--frames", str(frames), "--fps", str(fps))
+        a.wait_up()
+        sent = Probe(tmp_path, lab, certs, a, ["preprocess/edges"], host="a")
         assert a.wait(120) == 0, a.stderr()
+        crossed.wait_for(lambda p: frames in p.frames(), 15)
         _wait_for_frame(b, frames)
     finally:
+        for probe in (sent, crossed):
+            if probe is not None:
+                probe.close()
         b.stop()
         b.close()
         if a is not None:
             a.close()
-    seen = sorted({r["frame"] for r in b.trace_records()})
-    missing = set(range(seen[0], frames + 1)) - set(seen) if seen else set(range(1, frames + 1))
-    assert len(missing) <= 2, f"frames lost on a {rate} link: {sorted(missing)[:20]}"
-    # The link is judged by the frames it lost, above. The rate only has to be the configured one: never
-    # above it (the source is paced), and not far below it on a loaded two-core machine running both boards.
+    # The link: every edge map board A's hub relayed (seen by a subscriber on board A) reached board B's hub
+    # (seen by one on board B).
+    assert len(sent.frames()) >= frames // 2, f"board A published {len(sent.frames())} edge maps"
+    lost = sent.frames() - crossed.frames()
+    assert len(lost) <= 2, f"edge maps lost on a {rate} link: {sorted(lost)[:20]}"
+    # End to end, board B's stages may drop a frame when a loaded machine delays them (frames are "latest");
+    # nine in ten reach the serial port.
+    seen = {r["frame"] for r in b.trace_records()}
+    assert len(seen) >= 0.9 * frames, f"{frames - len(seen)} of {frames} frames never reached board B's serial port"
+    # The rate only has to be the configured one: never above it (the source is paced), and not far below it
+    # on a loaded two-core machine running both boards.
     stamps = [r["capture_ns"] for r in b.trace_records()]
     measured = (len(stamps) - 1) / ((max(stamps) - min(stamps)) / 1e9)
     assert 0.5 * fps <= measured <= 1.05 * fps, f"{measured:.1f} fps for --fps {fps}"
