@@ -23,6 +23,7 @@ from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import DECISIONS, KEY_ROOT, LANES, SIM_CAMERA, STEERING, Delivery, Topic
 
 KEEP_FRAMES = 512
+PRODUCTS_WAIT_S = 0.2
 PIPELINE = ("capture", "preprocess", "hough", "tracking", "serial")
 
 
@@ -109,8 +110,16 @@ class SimBus:
         return None if item is None else item[0].value
 
     def take(self, frame_id: int) -> tuple[Lanes | None, Steering | None, SerialDecision | None, int | None]:
-        """The frame's lanes, steering and decision (each None if it never came) and the decision's arrival."""
+        """The frame's lanes, steering and decision (each None if it never came) and the decision's arrival.
+
+        In a peer mesh each stage sends to this session over its own link, so a frame's decision can
+        arrive before the lanes and steering it was made from: with a decision in hand, those are waited
+        for a moment (they were published before it) rather than recorded as missing.
+        """
         with self._cond:
+            if frame_id in self._by_topic["decisions"]:
+                self._cond.wait_for(lambda: all(frame_id in self._by_topic[t] for t in ("lanes", "steering")),
+                                    PRODUCTS_WAIT_S)
             lanes = self._by_topic["lanes"].pop(frame_id, (None, 0))[0]
             steering = self._by_topic["steering"].pop(frame_id, (None, 0))[0]
             decision, arrived = self._by_topic["decisions"].pop(frame_id, (None, None))
