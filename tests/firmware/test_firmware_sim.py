@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from lanepilot.firmware.simavr import MotorSample, SimProcess
+from tests.pipeline import wait_until
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +91,21 @@ def p_only(sim: SimProcess, tx: Sender, kp: str = "1") -> None:
         sim.wait_for(lambda x, k=key, v=val: x == f"TX LP CFG {k} {v}", timeout=3, start=mark)
 
 
+def hold_until(sim: SimProcess, tx: Sender, v: int, pred: Callable[[MotorSample], bool], start: int,
+               timeout: float = 10.0, period: float = 0.05) -> MotorSample:
+    """Send value v with a keepalive until a motor sample since ``start`` satisfies ``pred``, then once more;
+    the wall clock only bounds the wait (a loaded machine may hand the frames to the UART late)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        sim.write(tx.value(v))
+        seen = [m for m in sim.motors(start) if pred(m)]
+        if seen:
+            sim.write(tx.value(v))
+            return seen[0]
+        time.sleep(period)
+    raise AssertionError(f"no motor sample as wanted within {timeout} s: {sim.since(start)[-10:]}")
+
+
 def hold(sim: SimProcess, tx: Sender, v: int, seconds: float, period: float = 0.05) -> None:
     """Send value v with a keepalive, as the serial stage does, for `seconds` of wall time."""
     end = time.monotonic() + seconds
@@ -159,7 +175,8 @@ def test_bad_crc_while_driving_changes_nothing(sim: SimProcess) -> None:
     bad[4] = ord("2")  # value 10 -> 20, CRC no longer matches
     mark = sim.mark()
     sim.write(bytes(bad))
-    sim.wait_for(lambda x: x.startswith("TX LP STAT") and " crc=1 " in x, timeout=3, start=mark)
+    stat = sim.wait_for(lambda x: x.startswith("TX LP STAT") and " crc=1 " in x, timeout=3, start=mark)
+    assert " v=50 " in stat, f"the frame with the bad CRC was obeyed: {stat}"
     moved = [m for m in sim.motors(mark) if m.left != m.right and m.left != 0]
     assert moved == []
 
@@ -168,8 +185,7 @@ def test_silence_trips_watchdog(sim: SimProcess) -> None:
     """Simulated clock: the motors stop 500 ms (the watchdog) after the last valid frame."""
     tx = Sender()
     mark = sim.mark()
-    hold(sim, tx, 50, 0.3)
-    start_drive = wait_motor(sim, driving, mark)
+    start_drive = hold_until(sim, tx, 50, driving, mark)
     stop = wait_motor(sim, stopped, mark, timeout=5)
     last_rx = max(t for t in rx_times(sim, mark) if t < stop.t_us)
     quiet_us = stop.t_us - last_rx
@@ -232,5 +248,14 @@ def test_paper_jumper_selects_paper_format(avr_elf: Path, sim_bin: Path) -> None
         assert m.right - m.left > 0
         s.write(b"00\n")
         wait_motor(s, stopped, mark)
-        time.sleep(0.3)
-        assert not any(x.startswith("TX LP STAT") for x in s.since(mark))  # no telemetry in paper mode
+        # No telemetry in paper mode, over 300 ms of simulated time (three status periods of framed mode):
+        # its clock is read from the receive times of more stops, not from the wall clock.
+        first_rx = rx_times(s, mark)[0]
+
+        def simulated_300_ms() -> bool:
+            s.write(b"00\n")
+            time.sleep(0.05)
+            return rx_times(s, mark)[-1] - first_rx >= 300_000
+
+        assert wait_until(simulated_300_ms, 30), s.since(mark)[-10:]
+        assert not any(x.startswith("TX LP STAT") for x in s.since(mark)), "telemetry in paper mode"

@@ -39,6 +39,8 @@ def test_every_value_the_pi_sends_is_obeyed(lib: Path, protocol: str) -> None:
                 assert on and left < right, (value, left, right)
             elif value > 50:
                 assert on and left > right, (value, left, right)
+            else:  # centred: straight on
+                assert on and abs(left - right) <= 1, (value, left, right)
         assert core.counters()["crc_errors"] == 0
 
 

@@ -9,14 +9,13 @@ from __future__ import annotations
 import os
 import signal
 import statistics
-import time
 from pathlib import Path
 
 import pytest
 
 from lanepilot.base.protocol import Encoder
 from lanepilot.firmware.simavr import MotorSample, SimProcess
-from tests.pipeline import Run
+from tests.pipeline import Run, wait_until
 
 pytestmark = pytest.mark.slow
 
@@ -34,6 +33,23 @@ def _pins_at(samples: list[MotorSample], t_us: int) -> MotorSample | None:
     return before[-1] if before else None
 
 
+def _driving(window: list[str]) -> list[tuple[int, int, int]]:
+    """(value, left PWM, right PWM) of the status lines that show the car driving on a settled value."""
+    stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
+    # A status line can fall between a new value and the PID's next 20 ms sample; judge only
+    # lines whose value moved by at most one unit since the status line 100 ms before.
+    settled = [cur for prev, cur in zip(stats, stats[1:], strict=False) if abs(prev[0] - cur[0]) <= 1]
+    return [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in settled if v and not wd and (lpwm or rpwm)]
+
+
+def _seen_enough(driving: list[tuple[int, int, int]]) -> bool:
+    """The sweep went both ways, through the centre, with offsets 10 units apart to compare."""
+    values = [v for v, _, _ in driving]
+    offsets = {abs(v - 50) for v in values}
+    return (len(driving) > 10 and min(values) <= 30 and max(values) >= 70 and 50 in values
+            and any(v <= 47 for v in values) and any(v >= 53 for v in values) and max(offsets) - min(offsets) >= 10)
+
+
 def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_bin: Path) -> None:
     link = tmp_path / "ttyUNO"
     with SimProcess(sim_bin, avr_elf, speed=1.0, link=link) as sim:
@@ -47,13 +63,11 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
         try:
             run.wait_up()
             start = sim.mark()
-            time.sleep(9.0)
+            # As long as the road takes to sweep both ways and through the centre (about 9 s here; a
+            # loaded machine only makes it longer), then judge every settled line seen.
+            wait_until(lambda: _seen_enough(_driving(sim.since(start))), 90, interval=0.5)
             window = sim.since(start)
-            stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
-            # A status line can fall between a new value and the PID's next 20 ms sample; judge only
-            # lines whose value moved by at most one unit since the status line 100 ms before.
-            settled = [cur for prev, cur in zip(stats, stats[1:], strict=False) if abs(prev[0] - cur[0]) <= 1]
-            driving = [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in settled if v and not wd and (lpwm or rpwm)]
+            driving = _driving(window)
             assert len(driving) > 10, window[-20:]
             values = [v for v, _, _ in driving]
             assert min(values) <= 30 and max(values) >= 70, "the synthetic road must sweep the command"
@@ -63,6 +77,7 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
             assert all(lpwm < rpwm for lpwm, rpwm in left_turns), left_turns
             assert all(lpwm > rpwm for lpwm, rpwm in right_turns), right_turns
             centred = [abs(lpwm - rpwm) for v, lpwm, rpwm in driving if v == 50]
+            assert centred, f"no settled line at 50 among {sorted(set(values))}"
             assert all(d <= 1 for d in centred), centred
             # Proportional: the differential grows with the offset. The road's sweep decides which offsets
             # appear, so compare every pair of settled lines whose offsets differ by at least 10 units.
@@ -81,9 +96,10 @@ def test_pipeline_steers_the_simulated_chip(tmp_path: Path, avr_elf: Path, sim_b
             garbage_mark = sim.mark()
             sim.write(os.urandom(300) + b"$00991234\n$$$\n")
             sim.wait_for(lambda x: x.startswith("TX LP STAT"), timeout=5, start=garbage_mark)
-            time.sleep(1.0)
-            after = [_stat(x) for x in sim.since(garbage_mark) if x.startswith("TX LP STAT")]
-            assert after and after[-1][0] != 0 and not after[-1][3], "the car must recover on the next valid frame"
+            # The car recovers on the next valid frame: a status line after the garbage shows a value
+            # and no watchdog trip.
+            sim.wait_for(lambda x: x.startswith("TX LP STAT") and _stat(x)[0] != 0 and not _stat(x)[3], timeout=10,
+                         start=garbage_mark)
 
             serial_pid = run.children()["serial"]
             quiet_mark = sim.mark()
