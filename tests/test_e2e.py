@@ -52,6 +52,7 @@ def test_values_on_the_wire_follow_the_synthetic_lane_centre(tmp_path: Path, pty
 
     wire = [v for _, v in pty.snapshot()]
     sent = [r["value"] for r in records if r["sent"]]
+    assert sent, "no frame's value was written"
     assert min(wire) == 0 and max(wire) >= 80 and min(v for v in wire if v) <= 20
     assert wire[-1] == 0, "the last value on the wire must be a stop"
     remaining = iter(wire)

@@ -187,9 +187,10 @@ def test_straight_fit_of_the_lower_half_matches_the_truth(road: SyntheticRoad) -
 
 
 def test_renders_fast(road: SyntheticRoad) -> None:
+    # CPU time, not wall time: other work on the machine delays a render, it does not make it cost more.
     times = []
     for index in range(60):
-        start = time.perf_counter()
+        start = time.process_time()
         road.render(index)
-        times.append(time.perf_counter() - start)
-    assert float(np.median(times)) < 0.010, "a few ms per 640x480 frame at most"
+        times.append(time.process_time() - start)
+    assert float(np.median(times)) < 0.010, "a few ms of CPU per 640x480 frame at most"

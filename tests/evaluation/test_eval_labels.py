@@ -50,8 +50,11 @@ def test_ego_lanes_file(lane_data: Path) -> None:
         assert frame.image.is_file(), frame.image
         assert tuple(r.y for r in frame.rows) == scoring_rows(frame.height)
     tape = [f for f in frames if f.source == "tape"]
-    assert all(f.sequence for f in tape if "frames" in f.image.parts)
-    assert not any(f.sequence for f in tape if "frames" not in f.image.parts)
+    in_sequences = [f for f in tape if "frames" in f.image.parts]
+    stills = [f for f in tape if "frames" not in f.image.parts]
+    assert in_sequences and stills, "tape frames of both kinds, or the two checks below check nothing"
+    assert all(f.sequence for f in in_sequences)
+    assert not any(f.sequence for f in stills)
 
 
 def test_tusimple_loader_matches_ego_lanes(lane_data: Path) -> None:

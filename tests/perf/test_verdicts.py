@@ -20,8 +20,9 @@ def test_committed_budgets_and_baseline_load() -> None:
     metrics = {t.metric for t in budgets.targets}
     assert {"throughput_ratio", "cpu_ratio", "pss_total_mb", "first_command_s", "drops_90fps_fraction"} <= metrics
     baseline = load_baseline(BASELINE_FILE)
-    assert baseline is not None
+    assert baseline is not None and baseline["metrics"]
     for by_config in baseline["metrics"].values():
+        assert by_config
         for figures in by_config.values():
             assert set(figures) == metrics
 
@@ -38,9 +39,9 @@ def test_a_regression_beyond_the_tolerance_is_flagged_and_noise_is_not() -> None
     worse = {v.metric: v.regressed for v in compare_baseline(_derived(0.6, 2.8), baseline, budgets)}
     assert worse == {"throughput_ratio": True, "cpu_ratio": True, "drops_30fps": False}
     noise = {v.metric: v.regressed for v in compare_baseline(_derived(0.9, 2.3), baseline, budgets)}
-    assert not any(noise.values())
+    assert set(noise) == set(worse) and not any(noise.values())
     better = {v.metric: v.regressed for v in compare_baseline(_derived(2.0, 1.0), baseline, budgets)}
-    assert not any(better.values())
+    assert set(better) == set(worse) and not any(better.values())
 
 
 def test_configurations_missing_from_a_run_are_listed_not_judged() -> None:

@@ -198,7 +198,8 @@ def test_as_fast_as_possible_replay_of_a_command_topic_loses_nothing(tmp_path: P
 
 
 def test_reference_metadata_holds_no_machine_paths() -> None:
-    for ref in REFERENCES:
-        if ref.path.is_file():
-            meta = read_metadata([ref.path])
-            assert not meta["config"]["capture"]["source"].startswith("/"), meta["config"]["capture"]
+    committed = [ref for ref in REFERENCES if ref.path.is_file()]
+    assert committed, "no reference recording to check"
+    for ref in committed:
+        meta = read_metadata([ref.path])
+        assert not meta["config"]["capture"]["source"].startswith("/"), meta["config"]["capture"]
