@@ -107,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
         control.set_defaults(func=cmd_control, command_name="estop" if name == "stop" else name)
 
     certs = sub.add_parser("certs", help="make a CA and per-role certificates for two-board mutual TLS")
-    certs.add_argument("--out", type=Path, required=True, help="folder for ca.pem, board-a/b and viewer certs")
+    certs.add_argument("--out", type=Path, required=True, help="folder for ca.pem, board-a/b, viewer and tuner certs")
     certs.add_argument("--board-b-host", action="append", required=True, metavar="HOST",
                        help="name or address board A uses to reach board B (repeatable)")
     certs.add_argument("--viewer-host", action="append", default=[], metavar="HOST")

@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lanepilot.bus.wiring import process_of_module
+
 PROC = Path("/proc")
 LAUNCHER = "launcher"
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -69,10 +71,8 @@ def role_of(pid: int) -> str | None:
         return None
     for arg in argv:
         text = arg.decode(errors="replace")
-        if text == "lanepilot.bus.hub":
-            return "hub"
-        if text.startswith("lanepilot.stages.") and text.endswith(".node"):
-            return text.split(".")[2]
+        if (role := process_of_module(text)) is not None:
+            return role
     return None
 
 

@@ -21,10 +21,11 @@ from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import DecodeError, Frame, Header, Lanes, Message, SerialDecision, Steering
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import DECISIONS, KEY_ROOT, LANES, SIM_CAMERA, STEERING, Delivery, Topic
+from lanepilot.bus.wiring import PIPELINE as WIRING
 
 KEEP_FRAMES = 512
 PRODUCTS_WAIT_S = 0.2
-PIPELINE = ("capture", "preprocess", "hough", "tracking", "serial")
+PIPELINE = tuple(p.name for p in WIRING)
 
 
 class SimBus:

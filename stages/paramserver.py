@@ -8,9 +8,10 @@ Keys, under ``lanepilot/<vehicle>/params/<stage>``:
   TOML file could not hold is refused with the same words, and the stage keeps its old value;
 - ``.../result`` carries the answer ``{"id", "ok", "reason" | "changed", "values"}``.
 
-Changing is a put, not a query, because that is what the hub's access control lets the ``viewer``
-certificate do (put on ``params/**``, never commands). A stage whose loop must apply changes itself
-(serial: one thread owns the port) passes ``deferred=True`` and calls ``apply_pending`` in its loop.
+Changing is a put, not a query, because that is what the hub's access control lets the ``tuner``
+certificate do (put on ``params/**``, never commands; the ``viewer`` may only read). A stage whose
+loop must apply changes itself (serial: one thread owns the port) passes ``deferred=True`` and calls
+``apply_pending`` in its loop.
 """
 
 from __future__ import annotations
@@ -28,12 +29,10 @@ import zenoh
 from lanepilot.base.config import CHOICES, SECTIONS, AppConfig, ConfigError, _type_name, build
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import KEY_ROOT
+from lanepilot.bus.wiring import SECTION_OF_STAGE
 
 log = logging.getLogger(__name__)
 
-SECTION_OF_STAGE: dict[str, str] = {"preprocess": "preprocess", "hough": "hough", "tracking": "tracking",
-                                    "serial": "pid"}
-"""Which config section each stage tunes live (serial forwards the PID's to the firmware)."""
 
 
 def params_key(vehicle: str, stage: str) -> str:

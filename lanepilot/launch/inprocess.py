@@ -1,7 +1,7 @@
 """``lanepilot run --in-process``: the same stage steps called one after another, with no bus.
 
 For single-core boards, and as the perf suite's reference. Each step is the very object the stage
-processes run (``stages/*/step.py`` and ``SerialStage``), so the bytes on the wire are the same; the
+processes run (the wiring table's steps in its order, and ``SerialStage``), so the bytes on the wire are the same; the
 serial stage's keepalive and stale stop run on a thread of their own (``SerialTicker``), as they do
 between messages in the stage process.
 """
@@ -16,16 +16,14 @@ from pathlib import Path
 
 from lanepilot.base.config import AppConfig
 from lanepilot.base.lifecycle import StopFlag
-from lanepilot.base.messages import DECISION_REASONS
+from lanepilot.base.messages import DECISION_REASONS, Message
+from lanepilot.bus.wiring import TRANSFORMS
 from lanepilot.launch.launcher import run_dir
 from lanepilot.launch.monitor import trace_record
 from lanepilot.launch.vserial import VirtualSerialPort
 from lanepilot.stages.capture.step import open_configured, paced_frames
-from lanepilot.stages.hough.step import HoughStep
-from lanepilot.stages.preprocess.step import PreprocessStep
 from lanepilot.stages.serial.stage import SerialStage, paced_fps
 from lanepilot.stages.serial.ticker import SerialTicker
-from lanepilot.stages.tracking.step import TrackingStep
 
 log = logging.getLogger("inprocess")
 
@@ -43,7 +41,7 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
         log.info("virtual serial port %s (%s)", vport.path, vport.device)
     stop = StopFlag()
     source, rate = open_configured(config.capture)
-    preprocess, hough, tracking = PreprocessStep(config), HoughStep(config), TrackingStep(config)
+    steps = [(spec.name, spec.build_step(config)) for spec in TRANSFORMS]
     serial = SerialStage(config.serial, paced_fps(config.capture))
     serial.configure(config.pid, None)
     trace_file = trace.open("w") if trace else None
@@ -55,12 +53,11 @@ def run_in_process(config: AppConfig, trace: Path | None = None, status: bool = 
         with source, SerialTicker(serial) as ticker:
             for frame in paced_frames(source, rate, config.capture, stop):
                 frame.header.stamp("capture", time.monotonic_ns())
-                edges = preprocess(frame)
-                edges.header.stamp("preprocess", time.monotonic_ns())
-                lanes = hough(edges)
-                lanes.header.stamp("hough", time.monotonic_ns())
-                steering = tracking(lanes)
-                steering.header.stamp("tracking", time.monotonic_ns())
+                message: Message = frame
+                for name, step in steps:
+                    message = step(message)
+                    message.header.stamp(name, time.monotonic_ns())
+                steering = message
                 with ticker.held() as stage:
                     decision = stage.on_steering(steering)
                     decision.header.stamp("serial", time.monotonic_ns())

@@ -37,17 +37,13 @@ from lanepilot.base.messages import (
     Steering,
 )
 from lanepilot.bus.topics import FRAMES, TOPICS
+from lanepilot.bus.wiring import BY_NAME, PIPELINE
 from lanepilot.launch.recording import Recorded
 
 log = logging.getLogger("replay")
 
-STAGE_IO: dict[str, tuple[str, str]] = {
-    "preprocess": ("frames", "edges"),
-    "hough": ("edges", "lanes"),
-    "tracking": ("lanes", "steering"),
-    "serial": ("steering", "decisions"),
-}
-"""Each comparable stage's input and output topic (capture's input is the world)."""
+STAGE_IO: dict[str, tuple[str, str]] = {p.name: (p.inputs[0].name, p.outputs[0].name) for p in PIPELINE if p.inputs}
+"""Each comparable stage's input and output topic, from the wiring table (capture's input is the world)."""
 
 IGNORED: dict[str, frozenset[str]] = {
     "decisions": frozenset({"sent", "reason", "write_ns"}),
@@ -108,18 +104,9 @@ def source_frames(config: AppConfig, source: str, last_frame: int) -> Iterator[R
 
 
 def make_step(stage: str, config: AppConfig, outputs: dict[int, Recorded]) -> Step:
-    if stage == "preprocess":
-        from lanepilot.stages.preprocess.step import PreprocessStep
-
-        return PreprocessStep(config)
-    if stage == "hough":
-        from lanepilot.stages.hough.step import HoughStep
-
-        return HoughStep(config)
-    if stage == "tracking":
-        from lanepilot.stages.tracking.step import TrackingStep
-
-        return TrackingStep(config)
+    spec = BY_NAME.get(stage)
+    if spec is not None and spec.step is not None:
+        return spec.build_step(config)
     if stage == "serial":
         serial = STAGES.index("serial")
         times = {fid: rec.decode().header.stamps[serial] for fid, rec in outputs.items()}

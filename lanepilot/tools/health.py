@@ -26,16 +26,15 @@ import zenoh
 
 from lanepilot.base.messages import HEADER_SIZE, STAGES, DecodeError, Stats
 from lanepilot.bus.topics import KEY_ROOT, TOPICS, Topic
+from lanepilot.bus.wiring import PIPELINE as WIRING
 
 DEAD_PERIODS = 10
 SLOW_FRACTION = 0.9
 MIN_WINDOW_S = 2.0
 LATENCY_SAMPLES = 300
 
-PIPELINE: dict[str, str] = {
-    "capture": "frames", "preprocess": "edges", "hough": "lanes", "tracking": "steering", "serial": "decisions",
-}
-"""Each stage's output topic, whose rate is the stage's fps."""
+PIPELINE: dict[str, str] = {p.name: p.outputs[0].name for p in WIRING}
+"""Each stage's output topic (the wiring table's), whose rate is the stage's fps."""
 
 
 def pipeline_rates(fps: float | None) -> dict[str, float] | None:

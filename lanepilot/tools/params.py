@@ -24,10 +24,10 @@ from typing import Any
 import zenoh
 
 from lanepilot.base.config import SECTIONS, ConfigError, parse_override
-from lanepilot.stages.paramserver import SECTION_OF_STAGE, params_key
+from lanepilot.bus.wiring import STAGE_OF_SECTION
+from lanepilot.stages.paramserver import params_key
 from lanepilot.tools.toolbus import add_remote_flags, open_tool_session
 
-STAGE_OF_SECTION = {section: stage for stage, section in SECTION_OF_STAGE.items()}
 ANSWER_TIMEOUT_S = 5.0
 QUERY_RETRY_S = 0.05
 
@@ -163,7 +163,8 @@ def cmd_param(args: argparse.Namespace) -> int:
     from lanepilot.base.options import config_from_args
 
     config = config_from_args(args)
-    with open_tool_session(args, config) as session:
+    role = "viewer" if args.action in ("get", "list") else "tuner"
+    with open_tool_session(args, config, default_role=role) as session:
         if args.action == "list":
             wanted = args.names or list(STAGE_OF_SECTION)
             sections = query_sections(session, config.vehicle, wanted=wanted)

@@ -1,5 +1,10 @@
 """``lanepilot sim``: drive the simulated car with the whole real pipeline (argument parsing only).
 
+With no flags (what ``./dev run`` runs) it is the demo: one lap of the oval (42.8 m) at 30 fps in
+lockstep, about a minute on a two-core machine, with a progress line every 5 s and a video of a few
+MB. ``--full`` drives the track's own laps (the oval's 5), ``--laps N`` N of them; ``--all`` drives
+every built-in track in full (``--laps N`` for N laps of each loop).
+
 The work is in ``lanepilot.sim`` (imported when the command runs, so the CLI stays quick to start):
 the track, world and closed loop, the runner that starts the stages through the launcher, and the
 outputs. Exit code: 0 when every run completed without a lane departure, 3 when a car did not (the
@@ -23,6 +28,9 @@ from lanepilot.base.config import ConfigError, load_config, parse_override
 log = logging.getLogger("sim")
 
 DEFAULT_TRACK = "oval"
+DEFAULT_LAPS = 1
+"""Laps of a loop that ``lanepilot sim --track`` drives unless told otherwise (the demo); ``--full``
+and ``--all`` drive a track's own number (an open track is always driven start to end)."""
 EXIT_CAR = 3
 EXIT_FAILED = 1
 
@@ -37,15 +45,23 @@ def _pid(text: str) -> tuple[float, float, float]:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``lanepilot sim``; sets ``func(args) -> exit code``."""
-    p = subparsers.add_parser("sim", help="drive a simulated car around a track with the whole pipeline",
-                              description="Closed loop: simulated camera -> capture -> preprocess -> hough -> "
-                                          "tracking -> serial (pty) -> firmware host build -> simulated car.")
+    p = subparsers.add_parser(
+        "sim", help="drive a simulated car around a track with the whole pipeline (default: one lap, ~1 min)",
+        description="Closed loop: simulated camera -> capture -> preprocess -> hough -> tracking -> serial (pty) "
+                    "-> firmware host build -> simulated car. With no flags: one lap of the oval (42.8 m) at 30 "
+                    "fps in lockstep, about a minute, a progress line every 5 s, and a video of a few MB "
+                    "(video.webm, VP8, 10 fps) with the plots and summary in runs/sim/<time>-oval/. "
+                    "--full drives every lap of the track (the oval's 5, 214 m).")
     what = p.add_argument_group("what to drive")
     what.add_argument("--track", default=DEFAULT_TRACK, metavar="NAME|FILE",
                       help=f"a built-in track or a .toml/.json track file (default {DEFAULT_TRACK}; --list)")
-    what.add_argument("--all", action="store_true", help="every built-in track, then a table")
+    what.add_argument("--all", action="store_true",
+                      help="every built-in track in full (their own laps; with --laps N, N of each loop), then a table")
     what.add_argument("--list", action="store_true", help="list the built-in tracks and exit")
-    what.add_argument("--laps", type=int, help="override a loop's number of laps")
+    laps = what.add_mutually_exclusive_group()
+    laps.add_argument("--laps", type=int, metavar="N",
+                      help=f"laps of a loop (default {DEFAULT_LAPS}; an open track is driven start to end)")
+    laps.add_argument("--full", action="store_true", help="the track's own number of laps (the oval: 5)")
     how = p.add_argument_group("how")
     how.add_argument("--fps", type=float, default=30.0, help="camera frame rate (6 = the paper's Pi 3B; default 30)")
     how.add_argument("--clock", choices=("lockstep", "realtime"), default="lockstep",
@@ -63,7 +79,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     car.add_argument("--motor-noise", type=float, metavar="FRACTION", help="wheel speed noise (0.01)")
     out = p.add_argument_group("outputs")
     out.add_argument("--out", type=Path, help="output folder (default runs/sim/<time>-<track>)")
-    out.add_argument("--no-video", action="store_true", help="skip the annotated video")
+    out.add_argument("--no-video", action="store_true", help="skip the annotated video (video.webm)")
     out.add_argument("--record", type=Path, metavar="FILE", help="record every topic of the run to MCAP (one track)")
     out.add_argument("--record-exclude", metavar="TOPICS", help="record all topics but these, comma-separated")
     pipe = p.add_argument_group("pipeline")
@@ -94,6 +110,13 @@ def _base_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return load_config(args.config, preset=args.preset, camera=args.camera, overrides=flags)
 
 
+def laps_of(args: argparse.Namespace) -> int | None:
+    """The laps a run drives: ``--laps N``; None (the track's own) with ``--full`` or ``--all``; else one."""
+    if args.laps is not None:
+        return int(args.laps)
+    return None if args.full or args.all else DEFAULT_LAPS
+
+
 def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from lanepilot.sim.options import SimOptions
     from lanepilot.sim.world import WorldParams
@@ -108,7 +131,7 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     world = dataclasses.replace(params, mount=mount, vehicle=vehicle, seed=args.seed)
     try:
         return SimOptions(fps=args.fps, clock=args.clock, latency_frames=args.latency_frames, no_steer=args.no_steer,
-                          laps=args.laps, world=world, pid=args.pid, decision_timeout_s=args.decision_timeout,
+                          laps=laps_of(args), world=world, pid=args.pid, decision_timeout_s=args.decision_timeout,
                           video=not args.no_video, stall_serial_at_s=args.stall_serial_at)
     except ValueError as error:
         raise ConfigError(str(error)) from None

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import Edges, Lanes
 from lanepilot.base.schema.hough import HoughParams
 from lanepilot.stages.hough.core import detect_lanes
@@ -12,9 +11,9 @@ from lanepilot.stages.threads import limit_opencv_threads
 
 
 class HoughStep:
-    def __init__(self, config: AppConfig) -> None:
+    def __init__(self, params: HoughParams) -> None:
         limit_opencv_threads()
-        self.params = config.hough
+        self.params = params
 
     def retune(self, params: HoughParams) -> None:
         """Live parameters (``lanepilot param set``): the next edge map uses them."""

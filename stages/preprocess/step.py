@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import EDGES_PACKED, EDGES_RAW, Edges, Frame
 from lanepilot.base.schema.preprocess import PreprocessParams
 from lanepilot.stages.preprocess.core import Preprocessor, roi_top_row
@@ -12,10 +11,11 @@ from lanepilot.stages.threads import limit_opencv_threads
 
 
 class PreprocessStep:
-    def __init__(self, config: AppConfig) -> None:
+    def __init__(self, params: PreprocessParams, pack_edges: bool = False) -> None:
+        """``pack_edges``: bit-pack the edge maps (``[bus] pack_edges``, worth it across a network)."""
         limit_opencv_threads()
-        self.params = config.preprocess
-        self.encoding = EDGES_PACKED if config.bus.pack_edges else EDGES_RAW
+        self.params = params
+        self.encoding = EDGES_PACKED if pack_edges else EDGES_RAW
         self._pre = Preprocessor(self.params)
         self._edges = np.empty((0, 0), np.uint8)
         """The edge map is drawn into this buffer, not a new array per frame: ``Edges.pack`` copies it out

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
 from lanepilot.base.schema.tracking import TrackingParams
 from lanepilot.stages.lanes import Line
@@ -26,8 +25,8 @@ LIVE_TRACKING_KEYS = frozenset({"smoothing", "stop_after_frames", "resume_after_
 class TrackingStep:
     """Holds the tracker; a new one starts whenever the frame geometry changes."""
 
-    def __init__(self, config: AppConfig) -> None:
-        self.params = config.tracking
+    def __init__(self, params: TrackingParams) -> None:
+        self.params = params
         self.stops = 0
         self._tracker: LaneTracker | None = None
         self._geometry: tuple[int, int, int] | None = None
@@ -42,6 +41,10 @@ class TrackingStep:
         else:
             self._tracker = None
         self.params = params
+
+    def stats(self) -> dict[str, int]:
+        """For the stage's 1 Hz report: how many frames it told the car to stop."""
+        return {"stops": self.stops}
 
     def __call__(self, lanes: Lanes) -> Steering:
         geometry = (lanes.width, lanes.height, lanes.roi_top)
