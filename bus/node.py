@@ -84,6 +84,32 @@ class Subscription(Generic[M]):
         self._sub.undeclare()
 
 
+def declare_publisher(session: zenoh.Session, vehicle: str, topic: Topic, key: str | None = None) -> zenoh.Publisher:
+    """The one way onto the bus: a publisher with the QoS its table entry's delivery gives, on the topic's
+    key (or ``key``, one key of a wildcard topic such as ``stats/<stage>``).
+
+    LATEST drops under congestion at data priority; COMMAND blocks (towards local subscribers: the hubs
+    downgrade it to drop on remote links) at interactive-high priority. Both are express.
+    """
+    if topic.delivery is Delivery.COMMAND:
+        cc, priority = zenoh.CongestionControl.BLOCK, zenoh.Priority.INTERACTIVE_HIGH
+    else:
+        cc, priority = zenoh.CongestionControl.DROP, zenoh.Priority.DATA
+    return session.declare_publisher(key or topic.key(vehicle), congestion_control=cc, priority=priority,
+                                     express=True)
+
+
+def watch_alive(session: zenoh.Session, vehicle: str, callback: Callable[[zenoh.Sample], None]) -> Any:
+    """Every process's liveliness token of ``vehicle``: a PUT when one comes up (or is already up), a DELETE
+    when it goes."""
+    return session.liveliness().declare_subscriber(alive_key(vehicle, "*"), callback, history=True)
+
+
+def watch_stats(session: zenoh.Session, vehicle: str, callback: Callable[[zenoh.Sample], None]) -> Any:
+    """Every stage's 1 Hz stats report of ``vehicle``."""
+    return session.declare_subscriber(stats_key(vehicle, "*"), callback)
+
+
 class Publisher:
     """Publishes one topic with its table policy, stamping publish time and this stage's slot."""
 
@@ -92,12 +118,7 @@ class Publisher:
         self.published = 0
         self.bytes_published = 0
         self._stage = stage
-        if topic.delivery is Delivery.COMMAND:
-            cc, priority = zenoh.CongestionControl.BLOCK, zenoh.Priority.INTERACTIVE_HIGH
-        else:
-            cc, priority = zenoh.CongestionControl.DROP, zenoh.Priority.DATA
-        self._pub = session.declare_publisher(topic.key(vehicle), congestion_control=cc, priority=priority,
-                                              express=True)
+        self._pub = declare_publisher(session, vehicle, topic)
 
     def put(self, msg: Message) -> int:
         """Encode and send; returns the publish time in monotonic ns."""

@@ -19,8 +19,9 @@ import zenoh
 
 from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import DecodeError, Frame, Header, Lanes, Message, SerialDecision, Steering
+from lanepilot.bus.node import declare_publisher, watch_alive
 from lanepilot.bus.session import open_stage_session
-from lanepilot.bus.topics import DECISIONS, KEY_ROOT, LANES, SIM_CAMERA, STEERING, Delivery, Topic
+from lanepilot.bus.topics import DECISIONS, LANES, SIM_CAMERA, STEERING, Topic
 from lanepilot.bus.wiring import PIPELINE as WIRING
 
 KEEP_FRAMES = 512
@@ -36,14 +37,9 @@ class SimBus:
         self._cond = threading.Condition()
         self._by_topic: dict[str, dict[int, tuple[Any, int]]] = {"lanes": {}, "steering": {}, "decisions": {}}
         self._alive: set[str] = set()
-        latest = SIM_CAMERA.delivery is Delivery.LATEST
-        self._camera = self.session.declare_publisher(
-            SIM_CAMERA.key(self.vehicle), express=True,
-            congestion_control=zenoh.CongestionControl.DROP if latest else zenoh.CongestionControl.BLOCK,
-            priority=zenoh.Priority.DATA if latest else zenoh.Priority.INTERACTIVE_HIGH)
+        self._camera = declare_publisher(self.session, self.vehicle, SIM_CAMERA)
         self._subs = [self._subscribe(t) for t in (LANES, STEERING, DECISIONS)]
-        self._subs.append(self.session.liveliness().declare_subscriber(
-            f"{KEY_ROOT}/{self.vehicle}/alive/*", self._on_alive, history=True))
+        self._subs.append(watch_alive(self.session, self.vehicle, self._on_alive))
 
     def _subscribe(self, topic: Topic) -> Any:
         cls = topic.message

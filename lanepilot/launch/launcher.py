@@ -20,8 +20,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import zenoh
-
 from lanepilot.base.config import AppConfig, dumps_json
 from lanepilot.base.lifecycle import PARENT_ENV, StopFlag
 from lanepilot.bus.session import open_stage_session
@@ -235,12 +233,12 @@ class Launcher:
 def publish_control(config: AppConfig, command: str, origin: str) -> None:
     """``lanepilot arm`` / ``disarm`` / ``stop``: one control message to a running car."""
     from lanepilot.base.messages import CONTROL_COMMANDS, Control
+    from lanepilot.bus.node import declare_publisher
     from lanepilot.bus.topics import CONTROL
 
     msg = Control(command=CONTROL_COMMANDS.index(command), origin=origin.encode())
     with open_stage_session(config.bus) as session:
-        pub = session.declare_publisher(CONTROL.key(config.vehicle), congestion_control=zenoh.CongestionControl.BLOCK,
-                                        express=True, priority=zenoh.Priority.REAL_TIME)
+        pub = declare_publisher(session, config.vehicle, CONTROL)
         deadline = time.monotonic() + 3.0
         while time.monotonic() < deadline:
             if pub.matching_status.matching:

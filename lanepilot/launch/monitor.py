@@ -26,7 +26,8 @@ from lanepilot.base.messages import (
     Stats,
     Steering,
 )
-from lanepilot.bus.topics import DECISIONS, KEY_ROOT, STEERING
+from lanepilot.bus.node import watch_alive, watch_stats
+from lanepilot.bus.topics import DECISIONS, STEERING
 
 log = logging.getLogger(__name__)
 
@@ -79,9 +80,8 @@ class RunMonitor:
         self._pending_decisions: collections.OrderedDict[int, SerialDecision] = collections.OrderedDict()
         self._trace: IO[str] | None = trace_path.open("w") if trace_path else None
         self._subs = [
-            session.liveliness().declare_subscriber(f"{KEY_ROOT}/{vehicle}/alive/*", self._on_alive,
-                                                    history=True),
-            session.declare_subscriber(f"{KEY_ROOT}/{vehicle}/stats/*", self._on_stats),
+            watch_alive(session, vehicle, self._on_alive),
+            watch_stats(session, vehicle, self._on_stats),
             session.declare_subscriber(DECISIONS.key(vehicle), self._on_decision),
         ]
         if self._trace is not None:

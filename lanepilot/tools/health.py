@@ -25,7 +25,8 @@ from typing import Any
 import zenoh
 
 from lanepilot.base.messages import HEADER_SIZE, STAGES, DecodeError, Stats
-from lanepilot.bus.topics import KEY_ROOT, TOPICS, Topic
+from lanepilot.bus.node import watch_alive, watch_stats
+from lanepilot.bus.topics import TOPICS, Topic
 from lanepilot.bus.wiring import PIPELINE as WIRING
 
 DEAD_PERIODS = 10
@@ -116,9 +117,8 @@ class HealthMonitor:
             rate = (rates or {}).get(topic.name, topic.rate_hz)
             self.topics[topic.name] = TopicHealth(topic.name, rate, topic.name in PIPELINE.values(), now)
             self._subs.append(session.declare_subscriber(topic.key(vehicle), self._handler(topic)))
-        self._subs.append(session.declare_subscriber(f"{KEY_ROOT}/{vehicle}/stats/*", self._on_stats))
-        self._subs.append(session.liveliness().declare_subscriber(f"{KEY_ROOT}/{vehicle}/alive/*", self._on_alive,
-                                                                  history=True))
+        self._subs.append(watch_stats(session, vehicle, self._on_stats))
+        self._subs.append(watch_alive(session, vehicle, self._on_alive))
 
     def _handler(self, topic: Topic) -> Any:
         health = self.topics[topic.name]

@@ -25,7 +25,8 @@ import zenoh
 from lanepilot.base.config import AppConfig, ConfigError, build, load_config, parse_override, read_toml
 from lanepilot.base.lifecycle import StopFlag
 from lanepilot.base.messages import Header
-from lanepilot.bus.topics import KEY_ROOT, TOPICS, Delivery
+from lanepilot.bus.node import declare_publisher
+from lanepilot.bus.topics import KEY_ROOT, TOPICS
 from lanepilot.launch.recording import Recorded, read_messages, read_metadata
 from lanepilot.tools.compare import STAGE_IO, compare, source_frames
 from lanepilot.tools.toolbus import add_remote_flags
@@ -79,10 +80,7 @@ def publish(records: list[Recorded], session: zenoh.Session, vehicle: str | None
         key = rec.key if vehicle is None else f"{KEY_ROOT}/{vehicle}/{rec.topic.suffix}"
         pub = pubs.get(key)
         if pub is None:
-            command = rec.topic.delivery is Delivery.COMMAND
-            pub = session.declare_publisher(
-                key, express=True,
-                congestion_control=zenoh.CongestionControl.BLOCK if command else zenoh.CongestionControl.DROP)
+            pub = declare_publisher(session, rec.vehicle, rec.topic, key)
             pubs[key] = pub
         msg = rec.decode()
         now = time.monotonic_ns()

@@ -19,6 +19,7 @@ import zenoh
 
 from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import DecodeError, Edges, Frame, Lanes, Message, Steering, ViewFrame
+from lanepilot.bus.node import declare_publisher
 from lanepilot.bus.topics import EDGES, FRAMES, LANES, STEERING, VIEW, Topic
 from lanepilot.tools.view.overlay import draw, jpeg
 
@@ -38,7 +39,7 @@ class Renderer:
         self._cond = threading.Condition()
         self._by_topic: dict[str, collections.OrderedDict[int, tuple[Message, float]]] = {
             name: collections.OrderedDict() for name in ("frames", "edges", "lanes", "steering")}
-        self._pub = session.declare_publisher(VIEW.key(self.vehicle), congestion_control=zenoh.CongestionControl.DROP)
+        self._pub = declare_publisher(session, self.vehicle, VIEW)
         self._small = [self._subscribe(LANES), self._subscribe(STEERING)]
         self._large: list[Any] = []
         self._stop = threading.Event()
