@@ -19,7 +19,8 @@ from typing import Any, Generic, TypeVar
 
 import zenoh
 
-from lanepilot.base.messages import DecodeError, Message, Stats
+from lanepilot.base.codec import DecodeError, Message
+from lanepilot.base.messages import Stats
 from lanepilot.bus.topics import Delivery, Topic, alive_key, stats_key
 
 log = logging.getLogger(__name__)

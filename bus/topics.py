@@ -9,18 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from lanepilot.base.messages import (
-    Control,
-    Edges,
-    Frame,
-    Lanes,
-    Message,
-    SerialDecision,
-    Stats,
-    Steering,
-    Telemetry,
-    ViewFrame,
-)
+from lanepilot.base.codec import Message
+from lanepilot.base.messages import Control, Edges, Frame, Lanes, SerialDecision, Stats, Steering, Telemetry, ViewFrame
 
 KEY_ROOT = "lanepilot"
 

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from lanepilot.base.messages import STAGES
+from lanepilot.base.codec import STAGES
 from lanepilot.bus.topics import CONTROL, DECISIONS, EDGES, FRAMES, LANES, STEERING, TELEMETRY, Topic
 
 BOARDS = ("single", "A", "B")

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from lanepilot.base.messages import STAGES
+from lanepilot.base.codec import STAGES
 from lanepilot.perf.procfs import LAUNCHER
 from lanepilot.perf.runner import RunResult
 from lanepilot.perf.sampler import CpuSample

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from lanepilot.base.codec import DecodeError, Header, Message
 from lanepilot.base.config import AppConfig
-from lanepilot.base.messages import DecodeError, Frame, Header, Lanes, Message, SerialDecision, Steering
+from lanepilot.base.messages import Frame, Lanes, SerialDecision, Steering
 from lanepilot.bus.node import declare_publisher, watch_alive
 from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.topics import DECISIONS, LANES, SIM_CAMERA, STEERING, Topic

@@ -7,8 +7,9 @@ import time
 import numpy as np
 import pytest
 
+from lanepilot.base.codec import Header
 from lanepilot.base.config import CaptureConfig
-from lanepilot.base.messages import Header, SerialDecision
+from lanepilot.base.messages import SerialDecision
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.memory import MemorySource, inner_spec, is_memory_spec
 from lanepilot.stages.capture.source import SourceError, SourceFrame

@@ -5,16 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lanepilot.base.codec import HEADER_SIZE, DecodeError, Header
 from lanepilot.base.messages import (
     EDGES_PACKED,
     EDGES_RAW,
-    HEADER_SIZE,
     MESSAGE_TYPES,
     Control,
-    DecodeError,
     Edges,
     Frame,
-    Header,
     Lanes,
     SerialDecision,
     Steering,

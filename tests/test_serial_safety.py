@@ -20,8 +20,9 @@ from pathlib import Path
 
 import pytest
 
+from lanepilot.base.codec import Header
 from lanepilot.base.config import load_config
-from lanepilot.base.messages import Header, Steering
+from lanepilot.base.messages import Steering
 from lanepilot.stages.serial.stage import SerialStage
 from lanepilot.stages.serial.ticker import SerialTicker
 from tests.pipeline import Run, TestPty

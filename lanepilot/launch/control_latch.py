@@ -12,7 +12,8 @@ import threading
 
 import zenoh
 
-from lanepilot.base.messages import CONTROL_COMMANDS, Control, DecodeError
+from lanepilot.base.codec import DecodeError
+from lanepilot.base.messages import CONTROL_COMMANDS, Control
 from lanepilot.bus.topics import CONTROL, control_state_key
 from lanepilot.stages.serial.latch import ControlState
 

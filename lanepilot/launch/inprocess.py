@@ -14,9 +14,10 @@ import logging
 import time
 from pathlib import Path
 
+from lanepilot.base.codec import Message
 from lanepilot.base.config import AppConfig
 from lanepilot.base.lifecycle import StopFlag
-from lanepilot.base.messages import DECISION_REASONS, Message
+from lanepilot.base.messages import DECISION_REASONS
 from lanepilot.bus.wiring import TRANSFORMS
 from lanepilot.launch.launcher import run_dir
 from lanepilot.launch.monitor import trace_record

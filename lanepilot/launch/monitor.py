@@ -16,16 +16,8 @@ from typing import IO, Any
 
 import zenoh
 
-from lanepilot.base.messages import (
-    DECISION_REASONS,
-    SIDE_STATUSES,
-    SMOOTHINGS,
-    STAGES,
-    DecodeError,
-    SerialDecision,
-    Stats,
-    Steering,
-)
+from lanepilot.base.codec import STAGES, DecodeError
+from lanepilot.base.messages import DECISION_REASONS, SIDE_STATUSES, SMOOTHINGS, SerialDecision, Stats, Steering
 from lanepilot.bus.node import watch_alive, watch_stats
 from lanepilot.bus.topics import DECISIONS, STEERING
 

@@ -25,7 +25,8 @@ from typing import Any
 
 from mcap.reader import make_reader
 
-from lanepilot.base.messages import HEADER_SIZE, MESSAGE_TYPES, Message, MessageSpec
+from lanepilot.base.codec import HEADER_SIZE, Message, MessageSpec
+from lanepilot.base.messages import MESSAGE_TYPES
 from lanepilot.bus.topics import KEY_ROOT, TOPICS, Topic
 
 MESSAGE_ENCODING = "ros1"

@@ -25,17 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from lanepilot.base.codec import STAGES, Message
 from lanepilot.base.config import AppConfig
-from lanepilot.base.messages import (
-    CONTROL_COMMANDS,
-    STAGES,
-    Control,
-    Edges,
-    Lanes,
-    Message,
-    SerialDecision,
-    Steering,
-)
+from lanepilot.base.messages import CONTROL_COMMANDS, Control, Edges, Lanes, SerialDecision, Steering
 from lanepilot.bus.topics import FRAMES, TOPICS
 from lanepilot.bus.wiring import BY_NAME, PIPELINE
 from lanepilot.launch.recording import Recorded

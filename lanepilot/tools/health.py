@@ -24,7 +24,8 @@ from typing import Any
 
 import zenoh
 
-from lanepilot.base.messages import HEADER_SIZE, STAGES, DecodeError, Stats
+from lanepilot.base.codec import HEADER_SIZE, STAGES, DecodeError
+from lanepilot.base.messages import Stats
 from lanepilot.bus.node import watch_alive, watch_stats
 from lanepilot.bus.topics import TOPICS, Topic
 from lanepilot.bus.wiring import PIPELINE as WIRING

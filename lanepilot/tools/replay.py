@@ -22,9 +22,9 @@ from typing import Any
 
 import zenoh
 
+from lanepilot.base.codec import Header
 from lanepilot.base.config import AppConfig, ConfigError, build, load_config, parse_override, read_toml
 from lanepilot.base.lifecycle import StopFlag
-from lanepilot.base.messages import Header
 from lanepilot.bus.node import declare_publisher
 from lanepilot.bus.topics import KEY_ROOT, TOPICS
 from lanepilot.launch.recording import Recorded, read_messages, read_metadata

@@ -9,7 +9,8 @@ the serial stage's decision to the frame it rendered.
 
 from __future__ import annotations
 
-from lanepilot.base.messages import Frame, Header
+from lanepilot.base.codec import Header
+from lanepilot.base.messages import Frame
 from lanepilot.stages.capture.source import resize_to
 
 SIM_SOURCE = "sim"

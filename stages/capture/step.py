@@ -10,9 +10,10 @@ import logging
 import time
 from collections.abc import Iterator
 
+from lanepilot.base.codec import Header
 from lanepilot.base.config import CaptureConfig
 from lanepilot.base.lifecycle import StartupError, StopFlag
-from lanepilot.base.messages import Frame, Header
+from lanepilot.base.messages import Frame
 from lanepilot.stages.capture.flow import InFlightWindow
 from lanepilot.stages.capture.luma import to_gray
 from lanepilot.stages.capture.memory import is_memory_spec

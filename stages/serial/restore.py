@@ -13,8 +13,9 @@ import time
 
 import zenoh
 
+from lanepilot.base.codec import DecodeError
 from lanepilot.base.lifecycle import PARENT_ENV
-from lanepilot.base.messages import CONTROL_COMMANDS, Control, DecodeError
+from lanepilot.base.messages import CONTROL_COMMANDS, Control
 from lanepilot.bus.topics import control_state_key
 
 log = logging.getLogger("serial")

@@ -12,7 +12,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory
 
-from lanepilot.base.messages import STAGES, Stats
+from lanepilot.base.codec import STAGES
+from lanepilot.base.messages import Stats
 from lanepilot.launch.recording import read_messages, read_metadata
 from tests.pipeline import Run
 

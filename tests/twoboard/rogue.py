@@ -31,7 +31,8 @@ from typing import Any
 
 import zenoh
 
-from lanepilot.base.messages import HEADER_SIZE, MAGIC, Steering
+from lanepilot.base.codec import HEADER_SIZE, MAGIC
+from lanepilot.base.messages import Steering
 from lanepilot.base.protocol import value_to_position
 from lanepilot.bus.session import remote_config_dict, to_zenoh
 from lanepilot.bus.topics import KEY_ROOT, STEERING

@@ -17,8 +17,9 @@ from typing import Any
 
 import zenoh
 
+from lanepilot.base.codec import DecodeError, Message
 from lanepilot.base.config import AppConfig
-from lanepilot.base.messages import DecodeError, Edges, Frame, Lanes, Message, Steering, ViewFrame
+from lanepilot.base.messages import Edges, Frame, Lanes, Steering, ViewFrame
 from lanepilot.bus.node import declare_publisher
 from lanepilot.bus.topics import EDGES, FRAMES, LANES, STEERING, VIEW, Topic
 from lanepilot.tools.view.overlay import draw, jpeg

@@ -26,7 +26,8 @@ from typing import Any
 
 import zenoh
 
-from lanepilot.base.messages import SMOOTHINGS, DecodeError, SerialDecision, Steering, ViewFrame
+from lanepilot.base.codec import DecodeError
+from lanepilot.base.messages import SMOOTHINGS, SerialDecision, Steering, ViewFrame
 from lanepilot.bus.topics import DECISIONS, STEERING, VIEW
 from lanepilot.tools.health import HealthMonitor
 from lanepilot.tools.view import websocket as ws
