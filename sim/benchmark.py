@@ -19,7 +19,7 @@ from lanepilot.base.lifecycle import setup_logging
 
 from .batch import run_all, table
 from .options import SimOptions
-from .track import builtin_tracks
+from .trackfile import builtin_tracks
 from .tune import Condition, config_for, overrides_by_rate
 
 log = logging.getLogger("sim")

@@ -20,8 +20,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .centreline import Centreline
 from .noise import value_noise, white_noise
-from .track import Centreline, Faint, Gap, Light, Track
+from .track import Faint, Gap, Light, Track
 
 RES_M = 0.004
 TILE = 512

@@ -24,7 +24,7 @@ from lanepilot.base.lifecycle import setup_logging
 
 from .options import SimOptions
 from .runner import run_track, with_laps
-from .track import builtin_tracks, load_track
+from .trackfile import builtin_tracks, load_track
 
 log = logging.getLogger("sim")
 

@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .camera import Intrinsics, Mount, Pose, View
+from .centreline import Centreline
 from .firmware import Firmware
 from .render import CameraLook, GlareSpot, Renderer, motion_blur_px
 from .texture import FloorTexture
-from .track import Bump, Centreline, Exposure, Glare, Track
+from .track import Bump, Exposure, Glare, Track
 from .vehicle import Vehicle, VehicleParams
 
 PROGRESS_EVERY_MS = 10

@@ -138,7 +138,7 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from lanepilot.sim.track import TrackError, builtin_tracks, load_track
+    from lanepilot.sim.trackfile import TrackError, builtin_tracks, load_track
 
     try:
         if args.list:

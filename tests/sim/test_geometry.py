@@ -14,7 +14,7 @@ import pytest
 from lanepilot.base.config import load_config
 from lanepilot.sim.camera import Intrinsics, Mount, Pose, View
 from lanepilot.sim.mounting import lane_lines_in_image
-from lanepilot.sim.track import parse_track
+from lanepilot.sim.trackfile import parse_track
 from lanepilot.sim.world import World, WorldParams
 from lanepilot.stages.capture.source import resize_to
 from lanepilot.stages.hough.core import detect_lanes

@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lanepilot.sim.centreline import Centreline
 from lanepilot.sim.texture import TILE, FloorTexture
-from lanepilot.sim.track import Centreline, Gap, TrackError, builtin_tracks, load_track, parse_track
+from lanepilot.sim.track import Gap
+from lanepilot.sim.trackfile import TrackError, builtin_tracks, load_track, parse_track
 
 CONDITIONS = ("S-bends", "bumps", "faint/worn tape", "uneven light", "glare", "exposure changes", "gaps one side",
               "gaps both sides")

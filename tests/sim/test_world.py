@@ -9,7 +9,7 @@ import pytest
 
 from lanepilot.base.protocol import Encoder
 from lanepilot.sim.firmware import Firmware, host_library
-from lanepilot.sim.track import parse_track
+from lanepilot.sim.trackfile import parse_track
 from lanepilot.sim.vehicle import Vehicle, VehicleParams
 from lanepilot.sim.wire import FrameSplitter
 from lanepilot.sim.world import World, WorldParams
