@@ -20,7 +20,7 @@ from typing import Any
 from lanepilot.deploy.certs import ca_file, make_certs, role_files
 from lanepilot.perf.configs import RunSpec
 from lanepilot.perf.launch import Launch, Summary, run_command
-from lanepilot.perf.netns import Board, Lab
+from lanepilot.perf.netns import Host, Lab
 from lanepilot.perf.sampler import Sampler, Samples
 from lanepilot.perf.serialport import DrainedPty
 
@@ -70,8 +70,8 @@ class TwoBoardLab:
             raise
         return cls(lab, folder)
 
-    def board(self, name: str) -> Board:
-        return self.lab.boards[name.lower()]
+    def board(self, name: str) -> Host:
+        return self.lab.hosts[name.lower()]
 
     @property
     def link(self) -> str:
@@ -153,7 +153,7 @@ def run_two_boards(spec: RunSpec, folder: Path, lab: TwoBoardLab) -> RunResult:
     def board_argv(name: str, *extra: str) -> list[str]:
         argv = run_command("--profile", "two-board", "--board", name, "--link", lab.link, "--topology", "router",
                            "--vehicle", vehicle, *lab.tls_flags(name), *extra)
-        return _pinned(spec.cpus, lab.board(name).wrap(argv))
+        return _pinned(spec.cpus, lab.board(name).command(argv))
 
     port = DrainedPty()
     sampler = Sampler(spec.footprint_s)

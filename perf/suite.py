@@ -19,7 +19,7 @@ from lanepilot.perf.floor import measure as measure_floor
 from lanepilot.perf.floor import to_json as floor_json
 from lanepilot.perf.machine import describe
 from lanepilot.perf.metrics import RunMetrics, measure
-from lanepilot.perf.netns import unavailable
+from lanepilot.perf.netns import can_run
 from lanepilot.perf.runner import RunFailed, TwoBoardLab, free_port, run
 
 log = logging.getLogger("perf")
@@ -55,7 +55,7 @@ def usable(configs: list[Configuration], result: SuiteResult) -> list[Configurat
     """The configurations this machine can run; the others are recorded as skipped, with why."""
     kept = []
     for config in configs:
-        reason = unavailable() if config.two_board else None
+        reason = can_run() if config.two_board else None
         if reason is None:
             kept.append(config)
         else:

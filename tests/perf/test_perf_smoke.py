@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from lanepilot.perf.netns import unavailable
+from lanepilot.perf.netns import can_run
 from lanepilot.perf.procfs import PAGE
 
 pytestmark = pytest.mark.slow
@@ -82,7 +82,7 @@ def test_every_measurement_runs_on_one_board(tmp_path: Path) -> None:
     assert {t["configuration"] for t in data["targets"]} == {"router", "peer"}
 
 
-@pytest.mark.skipif(unavailable() is not None, reason=str(unavailable()))
+@pytest.mark.skipif(can_run() is not None, reason=str(can_run()))
 def test_every_measurement_runs_on_two_boards(tmp_path: Path) -> None:
     data = _suite(tmp_path, "in-process,two-board")
     _check_sane(data, {"two-board"})
