@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 from lanepilot.deploy.certs import ca_file, role_files
+from lanepilot.perf.netns import Host, Lab
 from tests.pipeline import Run, TestPty
-from tests.twoboard.netns import Host, Lab
 
 LINK_PORT = 7448
 ROGUE = Path(__file__).with_name("rogue.py")

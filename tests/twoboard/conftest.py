@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from lanepilot.deploy.certs import make_certs
+from lanepilot.perf.netns import Lab
 from tests.pipeline import TestPty
-from tests.twoboard.netns import Lab
 
 
 @pytest.fixture(scope="session")

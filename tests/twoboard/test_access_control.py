@@ -18,9 +18,9 @@ from typing import Any
 
 import pytest
 
+from lanepilot.perf.netns import Lab, can_run
 from tests.pipeline import Run, TestPty
 from tests.twoboard.boards import ENV, Background, Probe, board, rogue
-from tests.twoboard.netns import Lab, can_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
 

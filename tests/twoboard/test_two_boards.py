@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 
 from lanepilot.base.protocol import position_to_value
+from lanepilot.perf.netns import Host, Lab, can_run
 from tests.pipeline import Run, TestPty
 from tests.twoboard.boards import LINK_PORT, Background, Probe, board, rogue
-from tests.twoboard.netns import Host, Lab, can_run
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
 
