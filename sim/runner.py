@@ -31,7 +31,7 @@ from .pty import WorldPty
 from .report import write_outputs
 from .simbus import SimBus
 from .track import Track
-from .video import VideoWriter
+from .video import VIDEO_CODEC, VIDEO_FILE, VideoWriter
 from .world import World
 
 log = logging.getLogger("sim")
@@ -85,7 +85,7 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         if options.video:
-            video = VideoWriter(out_dir / "video.mp4", options.fps, world)
+            video = VideoWriter(out_dir / VIDEO_FILE, options.fps, world)
     launcher = Launcher(config, status=False, companions=frozenset({"recorder"} if record else ()))
 
     def serial_pid() -> int | None:
@@ -110,6 +110,10 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
             video.close()
     if code and shell.outcome.end in ("running", "interrupted", "pipeline did not come up"):
         shell.outcome.end = f"pipeline failed (launcher exit {code})"
+    if video is not None and video.frames:
+        log.info("%s: %d frames at %g fps, %.1f MB (%s; the encoder took %.1f ms of CPU a frame)", video.path,
+                 video.frames, video.fps, video.path.stat().st_size / 1e6, VIDEO_CODEC,
+                 1000 * video.encode_s / video.frames)
     counters = firmware.counters()
     firmware.close()
     summary = write_outputs(out_dir, track, options, config, shell.outcome, world, counters)
