@@ -175,16 +175,24 @@ class SimShell:
             self._stalled_pid = None
 
     def _log_progress(self, k: int) -> None:
+        """Every PROGRESS_LOG_S of wall time: ``oval: lap 1/1  62%  26.6 m  1540 frames  41 fps  max
+        offset 3.1 cm`` (fps: frames a wall-clock second since the last line; the first call only marks
+        the start, so the rate never counts the pipeline's start-up)."""
         now = time.monotonic()
         if now < self._next_log:
             return
         self._next_log = now + PROGRESS_LOG_S
-        pr = self.world.progress
-        wall = now - self._t0
-        log.info("%s: %.1f/%.0f m (%.0f%%), t=%.1f s, frame %d, offset now %.1f cm max %.1f cm, departures %d, "
-                 "%.0f frames/s", self.label, pr.s_total, self.world.track.length_m,
-                 100 * pr.s_total / self.world.track.length_m, self.world.t_ms / 1e3, k, 100 * pr.lateral,
-                 100 * pr.max_abs_lateral, pr.departures, k / wall if wall > 0 else 0.0)
+        last = getattr(self, "_progress_mark", None)
+        self._progress_mark = (now, k)
+        if last is None:
+            return
+        track, pr = self.world.track, self.world.progress
+        lap = min(track.laps, int(pr.s_total // track.lap_length_m) + 1)
+        fps = (k - last[1]) / (now - last[0]) if now > last[0] else 0.0
+        departures = f"  {pr.departures} departure{'s' if pr.departures != 1 else ''}" if pr.departures else ""
+        log.info("%s: lap %d/%d  %2.0f%%  %.1f m  %d frames  %.0f fps  max offset %.1f cm%s", self.label, lap,
+                 track.laps, 100 * pr.s_total / track.length_m, pr.s_total, k, fps, 100 * pr.max_abs_lateral,
+                 departures)
 
     def _bytes_for_firmware(self, data: bytes) -> bytes:
         """What reaches the firmware: the serial stage's bytes, or with no_steer a constant command."""
