@@ -7,41 +7,22 @@ CPU decoding its own output.
 
 from __future__ import annotations
 
-import os
-import select
-import threading
-import time
-import tty
+from lanepilot.base.pty import Pty, PtyDrain
 
 
 class DrainedPty:
     def __init__(self) -> None:
-        self.master, slave = os.openpty()
-        tty.setraw(slave)
-        self.path = os.ttyname(slave)
-        os.close(slave)
+        self._pty = Pty(hold_slave=False)
+        self.path = self._pty.device
         self.first_byte_ns: int | None = None
         self.bytes = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._drain, name="pty", daemon=True)
-        self._thread.start()
+        self._drain = PtyDrain(self._pty, self._on_data)
 
-    def _drain(self) -> None:
-        while not self._stop.is_set():
-            try:
-                ready, _, _ = select.select([self.master], [], [], 0.05)
-                data = os.read(self.master, 4096) if ready else b""
-            except OSError:
-                time.sleep(0.02)
-                continue
-            if data and self.first_byte_ns is None:
-                self.first_byte_ns = time.monotonic_ns()
-            self.bytes += len(data)
+    def _on_data(self, data: bytes, arrived_ns: int) -> None:
+        if self.first_byte_ns is None:
+            self.first_byte_ns = arrived_ns
+        self.bytes += len(data)
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(1.0)
-        try:
-            os.close(self.master)
-        except OSError:
-            pass
+        self._drain.stop()
+        self._pty.close()

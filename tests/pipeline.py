@@ -12,7 +12,6 @@ import sys
 import termios
 import threading
 import time
-import tty
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -22,6 +21,7 @@ import zenoh
 
 from lanepilot.base.messages import Stats
 from lanepilot.base.protocol import Decoder
+from lanepilot.base.pty import Pty, PtyDrain
 from lanepilot.bus.session import BusConfig, open_stage_session
 
 T = TypeVar("T")
@@ -59,45 +59,22 @@ class TestPty:
         self.open()
 
     def open(self) -> None:
-        self.master, slave = os.openpty()
-        tty.setraw(slave)
-        name = os.ttyname(slave)
-        os.close(slave)
-        if self.link.is_symlink():
-            self.link.unlink()
-        self.link.symlink_to(name)
+        """A new pty at the same link (a port that went away and came back, as a reset board's does)."""
+        self._pty = Pty(self.link, hold_slave=False)
+        self.master = self._pty.master
         self.decoder = Decoder(self.protocol)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
+        self._drain = PtyDrain(self._pty, self._on_data, name="test-pty")
 
-    def _read(self) -> None:
-        import select
-
-        while not self._stop.is_set():
-            try:
-                ready, _, _ = select.select([self.master], [], [], 0.05)
-                if not ready:
-                    continue
-                data = os.read(self.master, 4096)
-            except OSError:
-                time.sleep(0.02)
-                continue
-            now = time.monotonic()
-            with self._lock:
-                self.raw.extend(data)
-                for value in self.decoder.feed(data):
-                    self.values.append((now, value))
+    def _on_data(self, data: bytes, arrived_ns: int) -> None:
+        now = arrived_ns / 1e9
+        with self._lock:
+            self.raw.extend(data)
+            for value in self.decoder.feed(data):
+                self.values.append((now, value))
 
     def close(self) -> None:
-        self._stop.set()
-        self._thread.join(1)
-        try:
-            os.close(self.master)
-        except OSError:
-            pass
-        if self.link.is_symlink():
-            self.link.unlink()
+        self._drain.stop()
+        self._pty.close()
 
     def snapshot(self) -> list[tuple[float, int]]:
         with self._lock:

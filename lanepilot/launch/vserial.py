@@ -7,16 +7,10 @@ slave under a stable path, so a user can also watch it with any terminal program
 
 from __future__ import annotations
 
-import logging
-import os
-import select
-import threading
-import tty
 from pathlib import Path
 
 from lanepilot.base.protocol import Decoder
-
-log = logging.getLogger(__name__)
+from lanepilot.base.pty import Pty, PtyDrain
 
 
 class VirtualSerialPort:
@@ -26,48 +20,20 @@ class VirtualSerialPort:
         self.last_value: int | None = None
         self.values_seen = 0
         self.bytes_seen = 0
-        self._master, self._slave = os.openpty()
-        tty.setraw(self._slave)
-        self.device = os.ttyname(self._slave)
-        link_path.parent.mkdir(parents=True, exist_ok=True)
-        if link_path.is_symlink() or link_path.exists():
-            link_path.unlink()
-        link_path.symlink_to(self.device)
-        self._closed = threading.Event()
-        self._thread = threading.Thread(target=self._drain, name="vserial", daemon=True)
-        self._thread.start()
+        self._pty = Pty(link_path, hold_slave=True)
+        self.device = self._pty.device
+        self._drain = PtyDrain(self._pty, self._on_data, name="vserial")
 
     @property
     def path(self) -> str:
         return str(self.link_path)
 
-    def _drain(self) -> None:
-        while not self._closed.is_set():
-            try:
-                ready, _, _ = select.select([self._master], [], [], 0.2)
-                if not ready:
-                    continue
-                data = os.read(self._master, 4096)
-            except (OSError, ValueError):
-                if self._closed.wait(0.05):
-                    return
-                continue
-            if not data:
-                continue
-            self.bytes_seen += len(data)
-            for value in self.decoder.feed(data):
-                self.last_value = value
-                self.values_seen += 1
+    def _on_data(self, data: bytes, _arrived_ns: int) -> None:
+        self.bytes_seen += len(data)
+        for value in self.decoder.feed(data):
+            self.last_value = value
+            self.values_seen += 1
 
     def close(self) -> None:
-        self._closed.set()
-        for fd in (self._slave, self._master):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
-        try:
-            if self.link_path.is_symlink():
-                self.link_path.unlink()
-        except OSError as error:
-            log.debug("cannot remove %s: %s", self.link_path, error)
+        self._drain.stop()
+        self._pty.close()
