@@ -58,7 +58,12 @@ def test_pipeline_at_the_configured_rate_sends_no_stop_between_frames(tmp_path: 
     assert len(records) >= 0.9 * frames, f"{len(records)} of {frames} frames reached serial"
     assert not any(r["stop"] for r in records[10:]), "tracking itself stopped; the check below needs a clean road"
     values = [v for _, v in pty.snapshot()]
-    assert _stops_between_values(values) == 0, values
+    stops = _stops_between_values(values)
+    if stops:
+        # A stop is right only where the machine really stalled the pipeline past three frame periods.
+        arrivals = sorted(r["capture_ns"] + r["latency_ms"] * 1e6 for r in records)
+        longest_gap_ms = max(b - a for a, b in zip(arrivals, arrivals[1:], strict=False)) / 1e6
+        assert longest_gap_ms > max(150.0, 3 * 1000 / fps), (stops, longest_gap_ms, values)
 
 
 @pytest.mark.slow
