@@ -1,8 +1,8 @@
 """``lanepilot sim``: drive the simulated car with the whole real pipeline (argument parsing only).
 
 With no flags (what ``./dev run`` runs) it is the demo: one lap of the oval (42.8 m) at 30 fps in
-lockstep, about a minute on a two-core machine, with a progress line every 5 s and a video of a few
-MB. ``--full`` drives the track's own laps (the oval's 5), ``--laps N`` N of them; ``--all`` drives
+lockstep, about a minute on a two-core machine, with a progress line every 5 s and a video of about
+5 MB. ``--full`` drives the track's own laps (the oval's 5), ``--laps N`` N of them; ``--all`` drives
 every built-in track in full (``--laps N`` for N laps of each loop).
 
 The work is in ``lanepilot.sim`` (imported when the command runs, so the CLI stays quick to start):
@@ -49,8 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "sim", help="drive a simulated car around a track with the whole pipeline (default: one lap, ~1 min)",
         description="Closed loop: simulated camera -> capture -> preprocess -> hough -> tracking -> serial (pty) "
                     "-> firmware host build -> simulated car. With no flags: one lap of the oval (42.8 m) at 30 "
-                    "fps in lockstep, about a minute, a progress line every 5 s, and a video of a few MB "
-                    "(video.webm, VP8, 10 fps) with the plots and summary in runs/sim/<time>-oval/. "
+                    "fps in lockstep, about a minute, a progress line every 5 s, and a video of about 5 MB "
+                    "(video.webm: VP8, 320x296, 6 fps) with the plots and summary in runs/sim/<time>-oval/. "
                     "--full drives every lap of the track (the oval's 5, 214 m).")
     what = p.add_argument_group("what to drive")
     what.add_argument("--track", default=DEFAULT_TRACK, metavar="NAME|FILE",
