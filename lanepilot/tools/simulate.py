@@ -159,15 +159,15 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.record and args.all:
         raise ConfigError("--record records one run; give --track instead of --all")
     if args.all:
-        from lanepilot.sim.batch import run_all, table
+        from lanepilot.tools.simbatch import run_all, table
 
         summaries = run_all(tracks, options, base, out, router=args.router)
         for line in table(summaries).splitlines():
             log.info("%s", line)
         log.info("outputs in %s", out)
         return _exit_code(summaries)
+    from lanepilot.launch.simrun import run_track
     from lanepilot.sim.report import summary_text
-    from lanepilot.sim.runner import run_track
 
     result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
                        record_exclude=args.record_exclude)

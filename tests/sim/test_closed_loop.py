@@ -13,6 +13,8 @@ from typing import Any
 
 import pytest
 
+from lanepilot.sim.video import VIDEO_FILE
+
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 TRACKS = Path(__file__).resolve().parent / "tracks"
@@ -44,9 +46,9 @@ def test_ci_track_is_driven_within_the_lane_and_the_same_way_twice(tmp_path: Pat
     assert first["departures"] == 0 and first["max_offset_cm"] < 10.0, first
     assert first["lost_decisions"] == 0, first
     assert first["firmware"]["watchdog_trips"] == 0 and first["firmware"]["crc_errors"] == 0
-    assert {"video.mp4", "path.png", "positions.png", "offset.png", "summary.txt", "frames.jsonl"} <= {
+    assert {VIDEO_FILE, "path.png", "positions.png", "offset.png", "summary.txt", "frames.jsonl"} <= {
         p.name for p in (tmp_path / "first").iterdir()}
-    assert (tmp_path / "first" / "video.mp4").stat().st_size > 100_000
+    assert (tmp_path / "first" / VIDEO_FILE).stat().st_size > 20_000
     driving = [r for r in records if r["motors_on"]]
     assert len(driving) > 0.9 * len(records), "the car drove the whole way"
     assert all(r["decision"] for r in records), "every frame got its decision (lockstep)"

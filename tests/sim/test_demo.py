@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 
 from lanepilot.cli import build_parser
+from lanepilot.launch.simrun import with_laps
 from lanepilot.sim import video
 from lanepilot.sim.loop import SimShell
 from lanepilot.sim.options import SimOptions
 from lanepilot.sim.record import FrameRecord
-from lanepilot.sim.runner import with_laps
 from lanepilot.sim.trackfile import load_track, parse_track
 from lanepilot.sim.world import World, WorldParams
 from lanepilot.tools.simulate import DEFAULT_LAPS, DEFAULT_TRACK, laps_of
@@ -90,7 +90,7 @@ def test_the_options_carry_the_cli_laps() -> None:
 def test_the_library_default_is_still_the_tracks_own_laps() -> None:
     """The benchmark and the tuner build SimOptions themselves: with no --laps they drive every lap (the
     benchmark's 6 fps rows are every track in full; its 30 fps rows are run with --laps 1)."""
-    from lanepilot.sim.benchmark import main as benchmark_main  # noqa: F401 - it imports
+    from lanepilot.tools.simbench import main as benchmark_main  # noqa: F401 - it imports
 
     assert SimOptions().laps is None
     oval = load_track("oval")

@@ -1,6 +1,6 @@
 """The simulator benchmark: ``lanepilot sim --all`` at 6 and 30 fps, each smoothing, and with extra latency.
 
-``python -m lanepilot.sim.benchmark --out runs/bench`` runs every configuration over every built-in
+``python -m lanepilot.tools.simbench --out runs/bench`` runs every configuration over every built-in
 track (lockstep, so the numbers are the same on any machine; nothing here is timed) and writes
 ``benchmark.md``: a block per configuration with a row per track, then one summary row each.
 Each configuration's runs are also kept, as ``lanepilot sim --all`` writes them.
@@ -16,11 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from lanepilot.base.lifecycle import setup_logging
-
-from .batch import run_all, table
-from .options import SimOptions
-from .trackfile import builtin_tracks
-from .tune import Condition, config_for, overrides_by_rate
+from lanepilot.sim.options import SimOptions
+from lanepilot.sim.trackfile import builtin_tracks
+from lanepilot.tools.simbatch import run_all, table
+from lanepilot.tools.simtune import Condition, config_for, overrides_by_rate
 
 log = logging.getLogger("sim")
 
@@ -36,7 +35,7 @@ def summary_row(cond: str, runs: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lanepilot.sim.benchmark", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m lanepilot.tools.simbench", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs") / "bench")
     parser.add_argument("--configurations", nargs="+", default=list(CONFIGURATIONS),
                         help="FPS:SMOOTHING[:LATENCY] each")

@@ -14,10 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from lanepilot.base.config import AppConfig
-
-from .options import SimOptions
-from .runner import run_track, with_laps
-from .track import Track
+from lanepilot.launch.simrun import run_track, with_laps
+from lanepilot.sim.options import SimOptions
+from lanepilot.sim.track import Track
 
 log = logging.getLogger("sim")
 

@@ -1,4 +1,4 @@
-"""Tune the firmware's PID gains against the tracks: ``python -m lanepilot.sim.tune``.
+"""Tune the firmware's PID gains against the tracks: ``python -m lanepilot.tools.simtune``.
 
 Every candidate (Kp, Ki, Kd) drives every chosen track under every condition (frame rate, smoothing,
 extra latency) with the whole pipeline; the gains reach the firmware as its own config frames at
@@ -21,10 +21,9 @@ from typing import Any
 
 from lanepilot.base.config import load_config, parse_override
 from lanepilot.base.lifecycle import setup_logging
-
-from .options import SimOptions
-from .runner import run_track, with_laps
-from .trackfile import builtin_tracks, load_track
+from lanepilot.launch.simrun import run_track, with_laps
+from lanepilot.sim.options import SimOptions
+from lanepilot.sim.trackfile import builtin_tracks, load_track
 
 log = logging.getLogger("sim")
 
@@ -92,7 +91,7 @@ def markdown(results: list[dict[str, Any]], conditions: list[Condition]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lanepilot.sim.tune", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m lanepilot.tools.simtune", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("runs") / "tune")
     parser.add_argument("--tracks", nargs="*", help="track names or files (default: all built-in)")
     parser.add_argument("--laps", type=int, default=1, help="laps of each loop (default 1)")

@@ -22,17 +22,16 @@ from typing import Any
 from lanepilot.base.config import AppConfig
 from lanepilot.launch.launcher import Launcher, run_dir
 from lanepilot.launch.recorder import recording_of
+from lanepilot.sim.firmware import Firmware, host_library
+from lanepilot.sim.loop import Outcome, SimShell
+from lanepilot.sim.options import LOCKSTEP_KEEPALIVE_MS, SimOptions
+from lanepilot.sim.pty import WorldPty
+from lanepilot.sim.report import write_outputs
+from lanepilot.sim.simbus import SimBus
+from lanepilot.sim.track import Track
+from lanepilot.sim.video import VIDEO_CODEC, VIDEO_FILE, VideoWriter
+from lanepilot.sim.world import World
 from lanepilot.stages.preprocess.core import roi_top_row
-
-from .firmware import Firmware, host_library
-from .loop import Outcome, SimShell
-from .options import LOCKSTEP_KEEPALIVE_MS, SimOptions
-from .pty import WorldPty
-from .report import write_outputs
-from .simbus import SimBus
-from .track import Track
-from .video import VIDEO_CODEC, VIDEO_FILE, VideoWriter
-from .world import World
 
 log = logging.getLogger("sim")
 
