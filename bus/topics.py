@@ -62,7 +62,7 @@ TELEMETRY = Topic("telemetry", "serial/telemetry", Telemetry, 10.0, Delivery.LAT
 SIM_CAMERA = Topic("sim_camera", "sim/camera", Frame, 30.0, Delivery.LATEST)
 """The simulator's camera (640x480): the capture stage's ``sim`` source republishes it as ``frames``."""
 VIEW = Topic("view", "view/frame", ViewFrame, 0.0, Delivery.LATEST)
-"""The web view's rendered frames (lanepilot/view): published only while someone watches, so no rate."""
+"""The web view's rendered frames (lanepilot/tools/view): published only while someone watches, so no rate."""
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (FRAMES, EDGES, LANES, STEERING, DECISIONS, CONTROL, STATS, TELEMETRY,
                                                 SIM_CAMERA, VIEW)}

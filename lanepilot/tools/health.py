@@ -213,7 +213,7 @@ def _drops(stats: dict[str, Any]) -> int | None:
 
 
 _HEADER = struct.Struct("<2sBBQqq" + "q" * len(STAGES))
-"""The fixed message header of ``bus/messages.py``, read here without decoding (or copying) the payload."""
+"""The fixed message header of ``lanepilot/base/codec.py``, read here without decoding (or copying) the payload."""
 if _HEADER.size != HEADER_SIZE:
     raise ImportError("health: the message header layout changed; update _HEADER")
 
