@@ -78,9 +78,10 @@ class Lengths:
 
 FULL = Lengths(max_rate=2000, paced_30=360, paced_90=1800, floor_s=6.0)
 """12 s at 30 fps gives a p99 from 300+ steady frames; 20 s at 90 fps resolves 0.1 % of drops."""
-QUICK = Lengths(max_rate=100, paced_30=45, paced_90=45, floor_s=1.5, footprint_s=0.5)
-"""A smoke run: every measurement, none of it meaningful as a figure. The steady part of a paced run is
-about a second, so the footprint is read every half second for a reading to fall inside it."""
+QUICK = Lengths(max_rate=100, paced_30=45, paced_90=45, floor_s=1.5, footprint_s=1.0)
+"""A smoke run: every measurement, none of it meaningful as a figure. The steady part of a run at 30 fps
+is about a second, so the footprint is read every second, for a reading to fall inside it now and then
+and for every run to have some."""
 
 
 @dataclass(frozen=True)

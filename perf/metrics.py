@@ -69,6 +69,9 @@ class RunMetrics:
     footprint_rss_mb: float | None = None
     """PSS and RSS totals of the same processes read with the footprint's page frames (``pss_total_mb``
     and ``rss_total_mb`` are the last readings of the steady part, a tick or more away from it)."""
+    footprint_readings: list[list[float]] = field(default_factory=list)
+    """Every footprint of the run, steady or not, as [PSS, footprint, RSS] in MB of the same processes
+    (none before a stage process is up)."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -150,4 +153,6 @@ def measure(result: RunResult) -> RunMetrics:
         footprint_mb=None if fp_kb is None else fp_kb / MB,
         footprint_pss_mb=None if fp_memory is None else fp_memory.pss_kb / MB,
         footprint_rss_mb=None if fp_memory is None else fp_memory.rss_kb / MB,
+        footprint_readings=[[m.pss_kb / MB, kb / MB, m.rss_kb / MB]
+                            for kb, m in (f.total(in_process) for f in result.samples.footprint) if m.rss_kb],
     )

@@ -5,9 +5,10 @@ the frames decided between them; memory is each process's last reading inside th
 run, so every buffer and cache is at its working size, and before any process starts to shut down).
 A process is also read as soon as it is first seen, so even a short-lived one has a reading. The
 footprint (distinct resident pages of all the processes, see ``procfs``) costs about 25 ms a process,
-so it is read every two seconds only (half a second in a quick run, ``Lengths.footprint_s``), once for
-both totals (with and without the launchers), and only as root; a reading counts only once every
-process the run has is in it (board A starts after board B is live). Each footprint reading carries the
+so it is read every two seconds only (every second in a quick run, ``Lengths.footprint_s``), in a
+thread of its own so that its cost never spaces out the CPU samples, once for both totals (with and
+without the launchers), and only as root; a reading counts only once every process the run has is in
+it (board A starts after board B is live). Each footprint reading carries the
 PSS and RSS of its processes read with their page frames (``procfs.snapshot``), not the twice-a-second
 readings, which are a tick or more away from it: only figures of the same moment can be set against
 each other.
@@ -95,19 +96,23 @@ def process_key(role: str, board: str) -> str:
 
 class Sampler:
     def __init__(self, footprint_s: float = 2.0) -> None:
-        self.footprint_every = max(1, round(footprint_s / CPU_PERIOD_S))
+        self.footprint_s = footprint_s
         self.samples = Samples()
         self._launchers: dict[str, int] = {}
         self._stop = threading.Event()
         self._lock = threading.Lock()
-        self._thread = threading.Thread(target=self._loop, name="sampler", daemon=True)
-        self._root = os.geteuid() == 0
+        self._threads = [threading.Thread(target=self._loop, name="sampler", daemon=True)]
+        if os.geteuid() == 0:  # page frame numbers need root
+            self._threads.append(threading.Thread(target=self._footprint_loop, name="footprint", daemon=True))
+        self._started = False
 
     def watch(self, board: str, launcher_pid: int) -> None:
         with self._lock:
             self._launchers[board] = launcher_pid
-        if not self._thread.is_alive():
-            self._thread.start()
+            start, self._started = not self._started, True
+        if start:
+            for thread in self._threads:
+                thread.start()
 
     def _processes(self) -> dict[str, int]:
         with self._lock:
@@ -129,14 +134,19 @@ class Sampler:
             for key, pid in processes.items():
                 if (tick % MEMORY_EVERY == 0 or key not in self.samples.memory) and (m := memory(pid)) is not None:
                     self.samples.memory.setdefault(key, []).append((now, m))
-            if tick % self.footprint_every == self.footprint_every - 1 and self._root:
-                self._read_footprint(now, processes)
             tick += 1
+
+    def _footprint_loop(self) -> None:
+        wait = self.footprint_s
+        while not self._stop.wait(wait):
+            start = time.monotonic_ns()
+            self._read_footprint(start, self._processes())
+            wait = max(0.0, self.footprint_s - (time.monotonic_ns() - start) / 1e9)
 
     def _read_footprint(self, now: int, processes: dict[str, int]) -> None:
         read = {key: snapshot(pid) for key, pid in processes.items()}
         snaps = {key: s for key, s in read.items() if s is not None}
-        if not snaps or len(snaps) < len(read):
+        if not snaps or len(snaps) < len(read) or self._stop.is_set():
             return
         everything = distinct_kb(s.frames for s in snaps.values())
         stages = distinct_kb(s.frames for key, s in snaps.items() if not key.startswith(LAUNCHER))
@@ -145,6 +155,7 @@ class Sampler:
 
     def close(self) -> Samples:
         self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(2.0)
+        for thread in self._threads:
+            if thread.is_alive():
+                thread.join(5.0)
         return self.samples

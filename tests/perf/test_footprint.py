@@ -115,7 +115,7 @@ def test_every_footprint_reading_brackets_its_own_pss_and_rss() -> None:
     PSS <= footprint <= RSS with the memory it carries, while the twice-a-second memory readings, a
     tick away from it, fall short of it (the smoke run once found a 193 MB footprint against 147 MB)."""
     proc = _start(BURSTS)
-    sampler = Sampler(footprint_s=0.5)  # every second tick of 0.25 s: on odd ticks, the memory on even ones
+    sampler = Sampler(footprint_s=0.5)  # the ordinary memory readings come every 0.5 s too, in another thread
     try:
         sampler.watch("single", proc.pid)
         time.sleep(3.0)

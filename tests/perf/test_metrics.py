@@ -37,3 +37,4 @@ def test_the_footprint_brings_the_memory_of_its_own_moment() -> None:
     assert m.footprint_mb == 90  # without the launcher: it is not the pipeline here
     assert (m.footprint_pss_mb, m.footprint_rss_mb) == (60, 120)  # six processes of 10 / 20 MB, at 12 s
     assert (m.pss_total_mb, m.rss_total_mb) == (180, 360)  # the last ordinary readings, at 15 s
+    assert m.footprint_readings == [[180, 999, 360], [60, 90, 120], [30, 40, 60]], "every reading, as read"

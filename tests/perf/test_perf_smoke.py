@@ -19,7 +19,9 @@ import pytest
 from lanepilot.perf.netns import can_run
 from lanepilot.perf.procfs import PAGE
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1200)]
+SUITE_TIMEOUT_S = 1080
+"""About 35 s on a quiet machine and 5 minutes on a loaded one: the bound is for a hung suite, not a slow one."""
 
 STAGES = {"capture", "preprocess", "hough", "tracking", "serial"}
 PACINGS = {"max", "30fps", "90fps"}
@@ -38,7 +40,7 @@ def _suite(tmp_path: Path, configs: str) -> dict[str, Any]:
     result = subprocess.run(
         [sys.executable, "-m", "lanepilot.perf", "--quick", "--configs", configs, "--cpus", "0,1", "--out", str(out),
          "--no-plot", "--baseline", str(tmp_path / "no-baseline.json")],
-        capture_output=True, text=True, timeout=240)
+        capture_output=True, text=True, timeout=SUITE_TIMEOUT_S)
     assert result.returncode == 0, result.stderr[-4000:]
     assert (out / "table.md").read_text().count("|") > 20
     return json.loads((out / "results.json").read_text())
@@ -47,7 +49,7 @@ def _suite(tmp_path: Path, configs: str) -> dict[str, Any]:
 def _check_sane(data: dict[str, Any], expected: set[str]) -> None:
     runs = data["runs"]["0,1"]
     assert set(runs) == expected | {"in-process"}
-    footprints = 0
+    footprints: dict[str, int] = {}
     for config, by_pacing in runs.items():
         assert set(by_pacing) == PACINGS, config
         for pacing, m in by_pacing.items():
@@ -61,14 +63,18 @@ def _check_sane(data: dict[str, Any], expected: set[str]) -> None:
             processes = _pipeline_processes(config)
             assert processes <= set(m["pss_mb"]), where
             assert all(m["pss_mb"][p] > 0 for p in processes), where
-            if m["footprint_mb"] is not None:  # pages counted once: at least their PSS, at most their RSS,
-                footprints += 1                  # both read with the footprint's page frames
+            # Pages counted once: at least their PSS, at most their RSS, both read with the footprint's
+            # page frames; at any moment of the run, steady or not.
+            for pss, footprint, rss in m["footprint_readings"]:
+                assert pss <= footprint <= rss + ZERO_PAGE_MB, (where, pss, footprint, rss)
+            footprints[config] = footprints.get(config, 0) + len(m["footprint_readings"])
+            if m["footprint_mb"] is not None:
                 assert m["footprint_pss_mb"] <= m["footprint_mb"] <= m["footprint_rss_mb"] + ZERO_PAGE_MB, where
         assert by_pacing["30fps"]["cpu_ms_per_frame"] > 0, config
         if config != "in-process":
             assert set(by_pacing["30fps"]["bytes_per_msg"]) >= {"frames", "edges", "lanes", "steering"}, config
     if os.geteuid() == 0:
-        assert footprints > 0, "no run had a footprint in its steady part: the check above never ran"
+        assert all(footprints.get(config) for config in runs), f"footprints read per configuration: {footprints}"
     for config in expected:
         derived = data["derived"]["0,1"][config]
         assert derived["throughput_ratio"] > 0, config
