@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,8 @@ from typing import Any
 from lanepilot.base.lifecycle import PARENT_ENV
 
 log = logging.getLogger(__name__)
+
+COMPANION_DRAIN_S = 0.5
 
 Companion = Callable[[argparse.Namespace], contextlib.AbstractContextManager[Any]]
 
@@ -72,10 +75,12 @@ def config_file(config: Any) -> Iterator[Path]:
 
 
 @contextlib.contextmanager
-def companion_process(argv: list[str], name: str, stop_timeout_s: float = 15.0) -> Iterator[subprocess.Popen[bytes]]:
+def companion_process(argv: list[str], name: str, stop_timeout_s: float = 15.0,
+                      drain_s: float = COMPANION_DRAIN_S) -> Iterator[subprocess.Popen[bytes]]:
     """``lanepilot ARGV`` as a child for the length of a run: its own process group (the terminal's
     Ctrl-C reaches only the launcher, so the companion sees the run's last messages), dying with us,
-    and stopped with SIGTERM once the run is over."""
+    and stopped with SIGTERM once the run is over and ``drain_s`` has let the last messages reach it
+    (a recorder stopped at once lost the final frame's messages on a loaded machine)."""
     cmd = [sys.executable, "-m", "lanepilot.cli", *argv]
     proc = subprocess.Popen(cmd, env={**os.environ, PARENT_ENV: str(os.getpid())}, process_group=0)
     log.debug("%s started, pid %d", name, proc.pid)
@@ -83,6 +88,7 @@ def companion_process(argv: list[str], name: str, stop_timeout_s: float = 15.0) 
         yield proc
     finally:
         if proc.poll() is None:
+            time.sleep(drain_s)
             proc.send_signal(signal.SIGTERM)
         try:
             code = proc.wait(stop_timeout_s)
