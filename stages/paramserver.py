@@ -26,7 +26,7 @@ from typing import Any
 
 import zenoh
 
-from lanepilot.base.config import CHOICES, SECTIONS, AppConfig, ConfigError, _type_name, build
+from lanepilot.base.config import CHOICES, SECTIONS, AppConfig, ConfigError, build, type_name
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import KEY_ROOT
 from lanepilot.bus.wiring import SECTION_OF_STAGE
@@ -55,7 +55,7 @@ def describe(section: str, current: Any) -> dict[str, Any]:
     return {
         "section": section,
         "values": {f.name: _jsonable(getattr(current, f.name)) for f in dataclasses.fields(current)},
-        "types": {f.name: _type_name(hints[f.name]) for f in dataclasses.fields(current)},
+        "types": {f.name: type_name(hints[f.name]) for f in dataclasses.fields(current)},
         "choices": {key: list(allowed) for (sec, key), allowed in CHOICES.items() if sec == section},
     }
 

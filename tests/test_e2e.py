@@ -21,13 +21,6 @@ pytestmark = pytest.mark.slow
 WIDTH = 320
 
 
-@pytest.fixture
-def pty(tmp_path: Path):  # type: ignore[no-untyped-def]
-    port = TestPty(tmp_path / "ttyTEST")
-    yield port
-    port.close()
-
-
 def _truth_value(record: dict) -> int:  # type: ignore[type-arg]
     return position_to_value(record["truth_center"] * WIDTH, WIDTH)
 

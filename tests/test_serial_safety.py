@@ -30,13 +30,6 @@ from tests.pipeline import Run, TestPty
 WIDTH = 320
 
 
-@pytest.fixture
-def pty(tmp_path: Path):  # type: ignore[no-untyped-def]
-    port = TestPty(tmp_path / "ttyS")
-    yield port
-    port.close()
-
-
 def _stops_between_values(values: list[int]) -> int:
     """Stop bytes after the first value and before the last one: what a driving car must never see."""
     driving = [i for i, v in enumerate(values) if v != 0]

@@ -209,7 +209,7 @@ def _check_value(origin: str, section: str, key: str, value: Any, expected: Any)
     where = f"{origin}: [{section}] {key}" if section else f"{origin}: {key}"
     ok, converted = _coerce(value, expected)
     if not ok:
-        raise ConfigError(f"{where} = {value!r}: expected {_type_name(expected)}")
+        raise ConfigError(f"{where} = {value!r}: expected {type_name(expected)}")
     return converted
 
 
@@ -259,19 +259,20 @@ def _coerce(value: Any, expected: Any) -> tuple[bool, Any]:
     return False, None
 
 
-def _type_name(expected: Any) -> str:
+def type_name(expected: Any) -> str:
+    """What a key expects, in words: for config errors and the param server's description of a section."""
     origin = typing.get_origin(expected)
     args = typing.get_args(expected)
     if origin in (types.UnionType, typing.Union):
-        return " or ".join(_type_name(a) for a in args)
+        return " or ".join(type_name(a) for a in args)
     if expected is type(None):
         return "nothing (omit the key)"
     if origin is tuple:
         if args and args[-1] is Ellipsis:
-            return f"an array of {_type_name(args[0])}"
-        return f"an array of {len(args)} ({', '.join(_type_name(a) for a in args)})"
+            return f"an array of {type_name(args[0])}"
+        return f"an array of {len(args)} ({', '.join(type_name(a) for a in args)})"
     if origin is list:
-        return f"an array of {_type_name(args[0])}"
+        return f"an array of {type_name(args[0])}"
     return {bool: "true or false", int: "an integer", float: "a number", str: "a string"}.get(
         expected, str(expected))
 

@@ -30,10 +30,13 @@ class StaleRule:
     """1/fps when the config fixes the frame rate; None when the source paces itself."""
     _gaps: deque[int] = field(default_factory=lambda: deque(maxlen=GAPS_KEPT), repr=False)
     _last_ns: int | None = field(default=None, repr=False)
+    _timeout_ns: int = field(default=0, repr=False)
+    """Worked out once per message: the serial stage asks for it on every decision and wait."""
 
     def __post_init__(self) -> None:
         if self.min_ns > self.max_ns:
             raise ValueError(f"stale floor {self.min_ns} ns is above its ceiling {self.max_ns} ns")
+        self._timeout_ns = self._compute_timeout_ns()
 
     @classmethod
     def fixed(cls, timeout_ns: int) -> StaleRule:
@@ -50,6 +53,7 @@ class StaleRule:
         if self._last_ns is not None and now_ns > self._last_ns:
             self._gaps.append(now_ns - self._last_ns)
         self._last_ns = now_ns
+        self._timeout_ns = self._compute_timeout_ns()
 
     def period_ns(self) -> int | None:
         """The input period in force: the slower of configured and measured, None while unknown."""
@@ -58,6 +62,9 @@ class StaleRule:
         return max(known) if known else None
 
     def timeout_ns(self) -> int:
+        return self._timeout_ns
+
+    def _compute_timeout_ns(self) -> int:
         period = self.period_ns()
         if period is None:
             return self.max_ns

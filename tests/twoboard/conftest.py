@@ -9,7 +9,6 @@ import pytest
 
 from lanepilot.deploy.certs import make_certs
 from lanepilot.perf.netns import Lab
-from tests.pipeline import TestPty
 
 
 @pytest.fixture(scope="session")
@@ -30,10 +29,3 @@ def lab() -> Iterator[Lab]:
         yield lab
     finally:
         lab.close()
-
-
-@pytest.fixture
-def pty(tmp_path: Path) -> Iterator[TestPty]:
-    port = TestPty(tmp_path / "ttyB")
-    yield port
-    port.close()

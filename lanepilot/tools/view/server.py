@@ -26,11 +26,11 @@ from typing import Any
 
 import zenoh
 
+import lanepilot.tools.view.websocket as ws
 from lanepilot.base.codec import DecodeError
 from lanepilot.base.messages import SMOOTHINGS, SerialDecision, Steering, ViewFrame
 from lanepilot.bus.topics import DECISIONS, STEERING, VIEW
 from lanepilot.tools.health import HealthMonitor
-from lanepilot.tools.view import websocket as ws
 
 log = logging.getLogger("view")
 
