@@ -28,6 +28,10 @@ from lanepilot.base.schema.tracking import SMOOTHINGS, TrackingParams
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 PRESETS_DIR = PACKAGE_DIR / "presets"
 CAMERAS_DIR = PACKAGE_DIR / "cameras"
+DEFAULT_PRESET = "paper"
+"""The algorithm values `lanepilot run` and `lanepilot sim` use without --preset."""
+DEFAULT_CAMERA = "paper"
+"""The camera profile used when neither --camera, the config file nor the preset names one."""
 PROFILES_DIR = Path(deploy.__file__).resolve().parent / "profiles"
 
 
@@ -87,8 +91,8 @@ class LauncherConfig:
 @dataclass(frozen=True)
 class AppConfig:
     vehicle: str = "car"
-    preset: str = "paper"
-    camera: str = "paper"
+    preset: str = DEFAULT_PRESET
+    camera: str = DEFAULT_CAMERA
     capture: CaptureConfig = field(default_factory=CaptureConfig)
     preprocess: PreprocessParams = field(default_factory=PreprocessParams)
     hough: HoughParams = field(default_factory=HoughParams)
@@ -151,11 +155,13 @@ def load_config(path: Path | None = None, *, preset: str | None = None, camera: 
     """Merge preset, camera profile, deployment profile, the user's file and flags, then validate."""
     user: dict[str, Any] = read_toml(path) if path is not None else {}
     flags = overrides or {}
-    preset_name = preset or flags.get("preset") or user.get("preset") or "paper"
-    camera_name = camera or flags.get("camera") or user.get("camera") or "paper"
+    preset_name = preset or flags.get("preset") or user.get("preset") or DEFAULT_PRESET
     preset_path = _named_file("preset", PRESETS_DIR, str(preset_name))
+    preset_data = read_toml(preset_path)
+    camera_name = (camera or flags.get("camera") or user.get("camera") or preset_data.get("camera")
+                   or DEFAULT_CAMERA)
     camera_path = _named_file("camera profile", CAMERAS_DIR, str(camera_name))
-    layers: list[Layer] = [(str(preset_path), read_toml(preset_path)), (str(camera_path), read_toml(camera_path))]
+    layers: list[Layer] = [(str(preset_path), preset_data), (str(camera_path), read_toml(camera_path))]
     if profile is not None:
         profile_path = _named_file("deployment profile", PROFILES_DIR, profile)
         layers.append((str(profile_path), read_toml(profile_path)))
@@ -285,7 +291,8 @@ def from_dict(data: dict[str, Any], origin: str = "launcher") -> AppConfig:
     """Rebuild a config the launcher handed to a stage (already validated, re-checked anyway)."""
     layer = {k: v for k, v in data.items() if k != "preset" and k != "camera"}
     built = build([(origin, layer)])
-    return dataclasses.replace(built, preset=data.get("preset", "paper"), camera=data.get("camera", "paper"))
+    return dataclasses.replace(built, preset=data.get("preset", DEFAULT_PRESET),
+                               camera=data.get("camera", DEFAULT_CAMERA))
 
 
 def dumps_json(config: AppConfig) -> str:
