@@ -46,6 +46,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--config", type=Path, help="TOML config file laid over preset and camera profile")
     parser.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a key")
     parser.add_argument("--source", action="append", default=[], help="only this source (repeatable)")
+    parser.add_argument("--split", choices=("all", "tune", "report"), default="all",
+                        help="every frame, or one half of each source's frames in path order: the first "
+                        "(tune) or the second (report)")
     parser.add_argument("--out", type=Path, default=Path("lanepilot-eval"), help="output folder")
     parser.add_argument("--no-track", dest="track", action="store_false",
                         help="do not also score the tracking stage on frame sequences")

@@ -15,7 +15,7 @@ from lanepilot.base.config import AppConfig, ConfigError
 from .labels import discover
 from .plots import error_histogram
 from .report import format_table, write_overlays, write_results
-from .runner import camera_for, run_sources
+from .runner import camera_for, run_sources, split_frames
 
 __all__ = ["image_size", "run_labelled"]
 
@@ -36,6 +36,7 @@ def run_labelled(
     frames = discover(root, image_size)
     if args.source:
         frames = [f for f in frames if f.source in set(args.source)]
+    frames = split_frames(frames, getattr(args, "split", "all"))
     if not frames:
         raise ConfigError(f"{root}: no labelled frames found")
 
@@ -46,13 +47,15 @@ def run_labelled(
     runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance)
     summaries = [run.summary for run in runs]
     table = format_table(summaries)
-    sys.stdout.write(f"preset {args.preset}, tolerance {100 * args.tolerance:g}% of width\n{table}\n")
+    split = getattr(args, "split", "all")
+    sys.stdout.write(f"preset {args.preset}, split {split}, tolerance {100 * args.tolerance:g}% of width\n{table}\n")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     meta = {
         "preset": args.preset,
         "camera": {run.source: run.camera for run in runs},
         "tolerance": args.tolerance,
+        "split": split,
         "data": str(root),
     }
     write_results(out / "results.json", runs, root, meta)

@@ -23,13 +23,44 @@ from .detector import Detection, Detector
 from .labels import FrameLabel, group_by_source
 from .scoring import DEFAULT_TOLERANCE, FrameScore, Prediction, SourceSummary, score_frame, summarize
 
-__all__ = ["CAMERA_FOR_SOURCE", "FrameResult", "Progress", "SourceRun", "camera_for", "run_sources"]
+__all__ = [
+    "CAMERA_FOR_SOURCE",
+    "SPLITS",
+    "FrameResult",
+    "Progress",
+    "SourceRun",
+    "camera_for",
+    "run_sources",
+    "split_frames",
+]
 
 log = logging.getLogger(__name__)
 
 # The camera profile of each known source; anything else runs with the paper's.
 CAMERA_FOR_SOURCE = {"tusimple": "tusimple", "culane": "culane", "tape": "tape", "held-out-dashcam": "dashcam"}
 TRACKED_SUFFIX = "+tracking"
+SPLITS = ("all", "tune", "report")
+"""``--split``: every frame, the tuning half, or the reporting half (``split_frames``)."""
+
+
+def split_frames(frames: Sequence[FrameLabel], split: str) -> list[FrameLabel]:
+    """One half of every source's frames, by a rule fixed before any tuning (issue 14).
+
+    Each source's frames in path order, which is time order within a clip (and the order of the
+    clips): the first half, rounded up, is for tuning, the rest for reporting. The later half of a
+    video imitates a held-out set better than every other frame would, since neighbouring frames
+    look alike.
+    """
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {', '.join(SPLITS)}, got {split!r}")
+    if split == "all":
+        return list(frames)
+    chosen: list[FrameLabel] = []
+    for labels in group_by_source(frames).values():
+        ordered = sorted(labels, key=lambda f: str(f.image))
+        half = (len(ordered) + 1) // 2
+        chosen.extend(ordered[:half] if split == "tune" else ordered[half:])
+    return chosen
 
 
 def camera_for(source: str, override: str | None) -> str:
