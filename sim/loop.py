@@ -72,6 +72,9 @@ class Outcome:
 
 FrameSink = Callable[[np.ndarray, FrameRecord], None]
 """Receives each frame's camera image and its finished record (the video writer)."""
+RenderHook = Callable[[int, np.ndarray, World], None]
+"""Called with frame k's index, camera image and the world as it was rendered, before the world moves
+on (the label exporter: the truth must be taken at the frame's own pose)."""
 
 
 class SimShell:
@@ -79,7 +82,8 @@ class SimShell:
 
     def __init__(self, world: World, pty: WorldPty, bus_factory: Callable[[], SimBus], options: SimOptions, *,
                  protocol: str, car_keepalive_ms: int, serial_pid: Callable[[], int | None],
-                 stop: threading.Event, sink: FrameSink | None = None, label: str = "") -> None:
+                 stop: threading.Event, sink: FrameSink | None = None, label: str = "",
+                 on_render: RenderHook | None = None) -> None:
         self.world = world
         self.pty = pty
         self.bus_factory = bus_factory
@@ -89,6 +93,7 @@ class SimShell:
         self.serial_pid = serial_pid
         self.stop = stop
         self.sink = sink
+        self.on_render = on_render
         self.label = label or world.track.name
         self.outcome = Outcome()
         self._splitter = FrameSplitter(protocol)
@@ -225,6 +230,8 @@ class SimShell:
                 break
             self._fault()
             image = w.render(k)
+            if self.on_render is not None:
+                self.on_render(k, image, w)
             truth = w.truth_center()
             record = FrameRecord.of_world(k + 1, w, truth)
             bus.publish(k + 1, image, None if truth is None else truth / w.working.width,
@@ -302,6 +309,8 @@ class SimShell:
             self._fault()
             if now_ms >= self.frame_ms(k):
                 image = w.render(k)
+                if self.on_render is not None:
+                    self.on_render(k, image, w)
                 truth = w.truth_center()
                 record = FrameRecord.of_world(k + 1, w, truth)
                 bus.publish(k + 1, image, None if truth is None else truth / w.working.width,

@@ -23,7 +23,7 @@ from lanepilot.base.config import AppConfig
 from lanepilot.launch.launcher import Launcher, run_dir
 from lanepilot.launch.recorder import recording_of
 from lanepilot.sim.firmware import Firmware, host_library
-from lanepilot.sim.loop import Outcome, SimShell
+from lanepilot.sim.loop import Outcome, RenderHook, SimShell
 from lanepilot.sim.options import LOCKSTEP_KEEPALIVE_MS, SimOptions
 from lanepilot.sim.pty import WorldPty
 from lanepilot.sim.report import write_outputs
@@ -70,9 +70,11 @@ def pipeline_config(base: AppConfig, options: SimOptions, port: Path, router: st
 
 
 def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path | None, *,
-              router: str | None = None, record: Path | None = None, record_exclude: str | None = None) -> RunResult:
+              router: str | None = None, record: Path | None = None, record_exclude: str | None = None,
+              on_render: RenderHook | None = None) -> RunResult:
     """Drive ``track`` once with the whole pipeline; writes the outputs to ``out_dir`` (if given) and,
-    with ``record``, every topic of the run to that MCAP file (a replay reference from the simulator)."""
+    with ``record``, every topic of the run to that MCAP file (a replay reference from the simulator);
+    ``on_render`` sees every frame as it is rendered (the label exporter)."""
     track = with_laps(track, options.laps)
     lib = host_library()
     link = run_dir(base.vehicle) / f"sim-uart-{os.getpid()}"
@@ -95,7 +97,8 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
 
     shell = SimShell(world, pty, lambda: SimBus(config), options, protocol=config.serial.protocol,
                      car_keepalive_ms=base.serial.keepalive_ms, serial_pid=serial_pid,
-                     stop=launcher.stop_flag.event, sink=video.add if video is not None else None, label=track.name)
+                     stop=launcher.stop_flag.event, sink=video.add if video is not None else None, label=track.name,
+                     on_render=on_render)
     thread = threading.Thread(target=shell.run, name="sim-world", daemon=True)
     thread.start()
     try:

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from lanepilot.base.config import AppConfig, available, load_config, parse_override
+from lanepilot.base.config import AppConfig, ConfigError, available, load_config, parse_override
 
 __all__ = ["DEFAULT_PRESET", "cmd_eval", "default_data_dir", "register"]
 
@@ -77,4 +77,24 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return run_videos(args, config_for)
     from .labelled import run_labelled
 
-    return run_labelled(args, config_for, args.path or default_data_dir())
+    root = args.path or default_data_dir()
+    args.camera = own_camera(args.camera, root)
+    return run_labelled(args, config_for, root)
+
+
+def own_camera(camera: str, root: Path) -> str:
+    """The camera profile to read ``root`` with: the user's, else the one its source folders name
+    (``source.toml``, as ``lanepilot simlabels`` writes), else ``auto`` (each known source's own)."""
+    from .labels import own_cameras
+
+    if camera != "auto" or not root.is_dir():
+        return camera
+    cameras, plain = own_cameras(root)
+    if not cameras:
+        return camera
+    named = sorted(set(cameras.values()))
+    if len(named) > 1 or plain:
+        raise ConfigError(f"{root}: its sources name different camera profiles ({', '.join(named)})"
+                          + (" or none" if plain else "") + "; give --camera, or score one folder at a time")
+    log.info("%s: camera profile %s, as its source.toml names", root, named[0])
+    return named[0]

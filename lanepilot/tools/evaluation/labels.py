@@ -7,6 +7,10 @@ interpolated, or extrapolated linearly where a label stops short), so a frame sc
 file it came from. ``discover`` reads a folder and keeps one label per image: ``ego_lanes.jsonl`` for the
 frames it lists, else the raw format.
 
+A folder that carries a ``source.toml`` beside its ``ego_lanes.jsonl`` is a source of its own (the
+simulator's labelled frames are written so): the file names the source and the camera profile its
+frames are read with, so a data set says itself how to score it. Its frames join every folder above it.
+
 The project also labels frames of its own (``held_out_labels.jsonl`` here, in the ego_lanes format,
 image paths relative to the data folder): frames no setting was tuned on, from another camera on
 other days, so a detector fitted to the dev frames shows it. They join a folder's labels whenever
@@ -15,10 +19,12 @@ their images are below it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
 import os
+import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +34,7 @@ import numpy as np
 __all__ = [
     "EGO_FILE",
     "HELD_OUT_FILE",
+    "SOURCE_FILE",
     "FrameLabel",
     "RowLabel",
     "TUSIMPLE_NATIVE_SIZE",
@@ -37,14 +44,18 @@ __all__ = [
     "group_by_source",
     "load_culane",
     "load_ego_lanes",
+    "load_source_folder",
+    "own_cameras",
     "load_tusimple",
     "scoring_rows",
+    "source_folders",
     "source_of",
 ]
 
 log = logging.getLogger(__name__)
 
 EGO_FILE = "ego_lanes.jsonl"
+SOURCE_FILE = "source.toml"
 HELD_OUT_FILE = Path(__file__).with_name("held_out_labels.jsonl")
 # TuSimple's own frames are 1280x720; a label file whose rows reach past an image's height was written
 # for that size (the official labels beside a downscaled copy) and is scaled to the image.
@@ -80,7 +91,8 @@ class FrameLabel:
     """One labelled frame: where its image is, which source it belongs to, and its two scoring rows.
 
     ``sequence`` names the run of frames it belongs to (frames of one video, in order), or is empty
-    for a frame that stands alone; the runner tracks lanes only across a sequence.
+    for a frame that stands alone; the runner tracks lanes only across a sequence. ``camera`` is the
+    camera profile the frame's own folder names (``source.toml``), or empty: the source's default.
     """
 
     image: Path
@@ -90,6 +102,7 @@ class FrameLabel:
     height: int
     rows: tuple[RowLabel, ...]
     sequence: str = ""
+    camera: str = ""
 
     @property
     def key(self) -> str:
@@ -212,6 +225,21 @@ def load_ego_lanes(path: Path, root: Path | None = None) -> list[FrameLabel]:
     return frames
 
 
+def load_source_folder(folder: Path) -> list[FrameLabel]:
+    """The frames of a folder that is a source of its own: ``source.toml`` (``name``, ``camera``) and
+    ``ego_lanes.jsonl`` beside it, image paths relative to the folder."""
+    meta_path = folder / SOURCE_FILE
+    try:
+        meta = tomllib.loads(meta_path.read_text(encoding="utf-8"))
+        name, camera = str(meta["name"]), str(meta.get("camera", ""))
+    except (OSError, KeyError, tomllib.TOMLDecodeError) as error:
+        raise ValueError(f"{meta_path}: not a source description: {error}") from None
+    ego = folder / EGO_FILE
+    if not ego.is_file():
+        raise ValueError(f"{meta_path}: no {EGO_FILE} beside it")
+    return [dataclasses.replace(f, source=name, camera=camera) for f in load_ego_lanes(ego)]
+
+
 def _sequence_of(relative: str) -> str:
     """Frames named ``<video>_<index>_...`` in one folder form a sequence (the DeepPiCar frames do)."""
     p = Path(relative)
@@ -312,12 +340,35 @@ def _files(root: Path, suffix: str) -> list[Path]:
     return sorted(found)
 
 
+def source_folders(root: Path) -> list[Path]:
+    """Folders below ``root`` (itself included) that are sources of their own (hold ``source.toml``)."""
+    return [p.parent for p in _files(root, SOURCE_FILE) if p.name == SOURCE_FILE]
+
+
+def own_cameras(root: Path) -> tuple[dict[str, str], bool]:
+    """The camera profile each source folder below ``root`` names, and whether ``root`` also holds
+    labels of no such folder (an ``ego_lanes.jsonl`` elsewhere, CULane or TuSimple files)."""
+    folders = source_folders(root)
+    cameras: dict[str, str] = {}
+    for folder in folders:
+        meta = tomllib.loads((folder / SOURCE_FILE).read_text(encoding="utf-8"))
+        if meta.get("camera"):
+            cameras[str(meta["name"])] = str(meta["camera"])
+    inside = {str(f.resolve()) for f in folders}
+    plain = any(str(p.parent.resolve()) not in inside for p in _files(root, EGO_FILE) if p.name == EGO_FILE)
+    plain = plain or bool(_files(root, ".lines.txt")) or any(_looks_like_tusimple(p) for p in _files(root, ".json"))
+    return cameras, plain
+
+
 def discover(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> list[FrameLabel]:
     """Every labelled frame below ``root``, one label each: ``ego_lanes.jsonl`` first, else the raw format.
 
     Among raw labels of one image, one in the image's own coordinates beats one that had to be scaled.
     """
     chosen: dict[str, FrameLabel] = {}
+    for folder in source_folders(root):
+        for frame in load_source_folder(folder):
+            chosen.setdefault(frame.key, frame)
     ego = root / EGO_FILE
     if ego.is_file():
         for frame in load_ego_lanes(ego):
