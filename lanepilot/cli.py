@@ -122,9 +122,15 @@ def build_parser() -> argparse.ArgumentParser:
     from lanepilot.tools.simulate import register as register_sim
 
     register_sim(sub)
+    from lanepilot.tools.simlabels import register as register_simlabels
+
+    register_simlabels(sub)
     from lanepilot.tools.evaluation import register as register_eval
 
     register_eval(sub)
+    from lanepilot.tools.detbench import register as register_bench_detector
+
+    register_bench_detector(sub)
     from lanepilot.tools.record import register as register_record
 
     register_record(sub)
