@@ -23,8 +23,17 @@ DEFAULT_PROFILE = "smallcar"
 
 
 
+def _params_have(name: str) -> bool:
+    """Whether ``WorldParams`` can choose this (a catalogue is only used once the world renders it)."""
+    from lanepilot.sim.world import WorldParams
+
+    return name in {f.name for f in dataclasses.fields(WorldParams)}
+
+
 def world_names() -> list[str]:
     """The simulator's worlds (``sim.worldfile``), or the one built-in look before there were files."""
+    if not _params_have("world"):
+        return [DEFAULT_WORLD]
     try:
         from lanepilot.sim import worldfile  # type: ignore[attr-defined]
     except ImportError:
@@ -34,6 +43,8 @@ def world_names() -> list[str]:
 
 def camera_names() -> list[str]:
     """The simulator's camera models (``sim.camerafile``), or the Pi Camera 1.3 before there were files."""
+    if not _params_have("camera"):
+        return [DEFAULT_CAMERA]
     try:
         from lanepilot.sim import camerafile  # type: ignore[attr-defined]
     except ImportError:
@@ -57,12 +68,19 @@ def camera_profile(camera: str) -> str:
 
 def world_params(world: str, camera: str, seed: int, base: Any = None) -> Any:
     """``WorldParams`` for one world, camera model and seed (the fields the simulator has so far; the
-    fallback names ``default`` leave the simulator's own default)."""
+    fallback names ``default`` leave the simulator's own default).
+
+    The seed is the sensor noise's and the world's variations' (floor, lights, room), and the world
+    is this one on every track (not a track's own), so a set is one world and seed throughout.
+    """
     from lanepilot.sim.world import WorldParams
 
     params = base if base is not None else WorldParams()
     names = {f.name for f in dataclasses.fields(params)}
     changes: dict[str, Any] = {"seed": seed}
+    for key, value in (("world_seed", seed), ("world_from_track", False)):
+        if key in names:
+            changes[key] = value
     for key, value, default in (("world", world, DEFAULT_WORLD), ("camera", camera, DEFAULT_CAMERA)):
         if value == default:
             continue
@@ -85,4 +103,6 @@ def source_name(world: str, camera: str) -> str:
 def world_of(world: Any) -> tuple[str, str]:
     """(world, camera model) names of a running ``World``, as its params give them."""
     params = world.params
-    return str(getattr(params, "world", "") or DEFAULT_WORLD), str(getattr(params, "camera", "") or DEFAULT_CAMERA)
+    scenery = getattr(world, "scenery", None)
+    name = getattr(scenery, "name", "") or getattr(params, "world", "") or DEFAULT_WORLD
+    return str(name), str(getattr(params, "camera", "") or DEFAULT_CAMERA)

@@ -177,6 +177,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tracks", help="comma-separated built-in tracks (default: every built-in track)")
     p.add_argument("--lateral", type=float, default=LATERAL_M, metavar="M", help="offsets within +-M (0.08)")
     p.add_argument("--heading", type=float, default=HEADING_DEG, metavar="DEG", help="headings within +-DEG (10)")
+    p.add_argument("--rows", default="0.9,0.75", metavar="FRACTIONS",
+                   help="scoring rows as fractions of the height, lower first (the shared README's 0.9,0.75)")
     p.add_argument("--list", action="store_true", help="list worlds, camera models and their profiles, and exit")
 
 
@@ -206,12 +208,18 @@ def cmd_simlabels(args: argparse.Namespace) -> int:
         raise ConfigError("--seeds needs an even seed (tuning) and an odd one (reporting)")
     if args.frames < 1:
         raise ConfigError("--frames must be >= 1")
+    try:
+        rows = tuple(float(r) for r in args.rows.split(","))
+    except ValueError:
+        raise ConfigError(f"--rows: expected comma-separated fractions, got {args.rows!r}") from None
+    if not rows or not all(0.0 < r < 1.0 for r in rows) or list(rows) != sorted(rows, reverse=True):
+        raise ConfigError(f"--rows: expected fractions in (0, 1), lower rows first, got {args.rows!r}")
     available = {t.name: t for t in builtin_tracks()}
     tracks = [available[n] for n in _names(args.tracks, list(available), "track")]
     specs = plan(args.frames, worlds, cameras, seeds)
     log.info("%d sets (%d worlds x %d camera models x %d seeds), %d frames each, over %d tracks -> %s", len(specs),
              len(worlds), len(cameras), len(seeds), specs[0].frames, len(tracks), args.out)
-    summary = generate(args.out, specs, tracks, lateral_m=args.lateral, heading_deg=args.heading)
+    summary = generate(args.out, specs, tracks, lateral_m=args.lateral, heading_deg=args.heading, rows=rows)
     log.info("%d frames (%d tuning, %d reporting), %.1f MB, %.1f frames/s, in %s", summary["frames"],
              summary["tune_frames"], summary["report_frames"], summary["bytes"] / 1e6, summary["frames_per_s"],
              args.out)

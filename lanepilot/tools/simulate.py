@@ -82,6 +82,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     out.add_argument("--no-video", action="store_true", help="skip the annotated video (video.webm)")
     out.add_argument("--record", type=Path, metavar="FILE", help="record every topic of the run to MCAP (one track)")
     out.add_argument("--record-exclude", metavar="TOPICS", help="record all topics but these, comma-separated")
+    out.add_argument("--export-labels", type=Path, metavar="DIR",
+                     help="write every N-th frame (at the working size) and its true tape positions to DIR, a "
+                          "folder `lanepilot eval DIR` scores (one track; `lanepilot simlabels` makes a data set)")
+    out.add_argument("--every", type=int, default=10, metavar="N", help="with --export-labels: every N-th frame (10)")
     pipe = p.add_argument_group("pipeline")
     pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
     pipe.add_argument("--preset", help="algorithm values (default paper)")
@@ -158,6 +162,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / "sim" / f"{time.strftime('%Y%m%d-%H%M%S')}-{label}"
     if args.record and args.all:
         raise ConfigError("--record records one run; give --track instead of --all")
+    if args.export_labels and args.all:
+        raise ConfigError("--export-labels exports one run; give --track, or make a data set with lanepilot simlabels")
     if args.all:
         from lanepilot.tools.simbatch import run_all, table
 
@@ -168,9 +174,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
         return _exit_code(summaries)
     from lanepilot.launch.simrun import run_track
     from lanepilot.sim.report import summary_text
+    from lanepilot.tools.labelwriter import DriveExporter
 
-    result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
-                       record_exclude=args.record_exclude)
+    exporter = None
+    if args.export_labels:
+        exporter = DriveExporter(args.export_labels, args.every, {"fps": args.fps, "clock": args.clock})
+    try:
+        result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
+                           record_exclude=args.record_exclude, on_render=exporter)
+    finally:
+        if exporter is not None:
+            exporter.close()
     for line in summary_text(result.summary).splitlines():
         log.info("%s", line)
     log.info("outputs in %s", out)
