@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from lanepilot.base.codec import DecodeError, FieldSpec, Message, MessageSpec
+from lanepilot.base.codec import MAGIC, DecodeError, FieldSpec, Message, MessageSpec
 
 
 def _blob_bytes(value: Any) -> bytes:
@@ -108,19 +108,39 @@ class Edges(Message):
         return (bits * np.uint8(255)).reshape(self.height, self.width)
 
 
+_LANES_FIELDS_V1 = (
+    _GEOMETRY + (FieldSpec("roi_top", "H", "first row of the region of interest"),)
+    + _lane_fields("left") + _lane_fields("right") + (
+        FieldSpec("n_segments", "H", "raw Hough segments"),
+        FieldSpec("n_left", "H", "segments classified left"),
+        FieldSpec("n_right", "H", "segments classified right"),
+    ) + _TRUTH
+)
+_LANES_BLOB_DOC = "int16 (N, 4) x1 y1 x2 y2 of the raw segments, possibly empty"
+
+
+def _bow_field(side: str) -> FieldSpec:
+    return FieldSpec(
+        f"{side}_bow", "d",
+        f"{side} lane's bend: px its x lies off the line (its chord from roi_top to the bottom row) midway "
+        "between those rows, x = chord + 4*bow*s*(1-s) with s = (y - roi_top)/(height - 1 - roi_top); "
+        "NaN for a straight lane",
+    )
+
+
 @dataclass
 class Lanes(Message):
-    """Hough's averaged left and right lanes, with the raw segment counts (and segments, for viewers)."""
+    """Hough's left and right lanes, with the raw segment counts (and segments, for viewers).
+
+    Version 2 adds each lane's bow: a lane may be a second-order curve, carried as its chord between
+    the ROI's top and bottom rows (the slope and intercept, so a reader that knows straight lines
+    still has the right x at both rows, where tracking measures and steers) and how far its middle
+    bows off that chord. Version 1 payloads (recordings) still decode, as straight lanes.
+    """
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
-        3, "Lanes", 1,
-        _GEOMETRY + (FieldSpec("roi_top", "H", "first row of the region of interest"),)
-        + _lane_fields("left") + _lane_fields("right") + (
-            FieldSpec("n_segments", "H", "raw Hough segments"),
-            FieldSpec("n_left", "H", "segments classified left"),
-            FieldSpec("n_right", "H", "segments classified right"),
-        ) + _TRUTH,
-        blob="segments", blob_doc="int16 (N, 4) x1 y1 x2 y2 of the raw segments, possibly empty",
+        3, "Lanes", 2, _LANES_FIELDS_V1 + (_bow_field("left"), _bow_field("right")),
+        blob="segments", blob_doc=_LANES_BLOB_DOC,
     )
     width: int = 0
     height: int = 0
@@ -134,11 +154,44 @@ class Lanes(Message):
     n_right: int = 0
     truth_center: float | None = None
     truth_row: float | None = None
+    left_bow: float | None = None
+    right_bow: float | None = None
     segments: bytes = b""
+
+    @classmethod
+    def decode(cls, payload: bytes | bytearray | memoryview) -> Lanes:
+        """Version 2, or a version 1 payload read as straight lanes; any other version is a DecodeError."""
+        view = memoryview(payload)
+        if len(view) > 3 and view[0:2] == MAGIC and view[2] == cls.SPEC.type_id and view[3] == _LanesV1.SPEC.version:
+            old = _LanesV1.decode(view)
+            return cls(header=old.header, **{f.name: getattr(old, f.name) for f in _LanesV1.SPEC.fields},
+                       segments=old.segments)
+        return super().decode(view)
 
     def validate(self) -> None:
         if len(self.segments) % 8 or self.width == 0:
             raise DecodeError(f"Lanes: {len(self.segments)} segment bytes, width {self.width}")
+
+
+@dataclass
+class _LanesV1(Message):
+    """The version 1 layout of ``Lanes`` (straight lanes only), kept to read old recordings."""
+
+    SPEC: ClassVar[MessageSpec] = MessageSpec(3, "Lanes", 1, _LANES_FIELDS_V1, blob="segments",
+                                              blob_doc=_LANES_BLOB_DOC)
+    width: int = 0
+    height: int = 0
+    roi_top: int = 0
+    left_slope: float | None = None
+    left_intercept: float | None = None
+    right_slope: float | None = None
+    right_intercept: float | None = None
+    n_segments: int = 0
+    n_left: int = 0
+    n_right: int = 0
+    truth_center: float | None = None
+    truth_row: float | None = None
+    segments: bytes = b""
 
 
 SMOOTHINGS: tuple[str, ...] = ("none", "paa", "kalman")

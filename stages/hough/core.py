@@ -196,9 +196,9 @@ def _paired(
     )
 
 
-def _voted(edges: np.ndarray, params: HoughParams) -> LaneDetection:
+def _voted(edges: np.ndarray, params: HoughParams, roi_top: int | None) -> LaneDetection:
     """The ``vp`` selection: no Hough segments; the chosen lines are the debug segments."""
-    pair = vote_pair(edges, params)
+    pair = vote_pair(edges, params, roi_top)
     height = edges.shape[0]
     top = params.horizon_fraction * (height - 1)
     drawn = [
@@ -224,13 +224,16 @@ def _average(slopes: np.ndarray, intercepts: np.ndarray, weights: np.ndarray | N
     return average_lines(slopes[mask], intercepts[mask], None if weights is None else weights[mask])
 
 
-def detect_lanes(edges: np.ndarray, params: HoughParams | None = None) -> LaneDetection:
-    """Hough on a uint8 edge map, then one averaged lane per side (None for a side with no line)."""
+def detect_lanes(edges: np.ndarray, params: HoughParams | None = None, roi_top: int | None = None) -> LaneDetection:
+    """Hough on a uint8 edge map, then one averaged lane per side (None for a side with no line).
+
+    ``roi_top`` (the first row preprocess kept) is where curves (``curve_max_bow``) start their chord.
+    """
     params = params if params is not None else HoughParams()
     if edges.dtype != np.uint8 or edges.ndim != 2:
         raise ValueError(f"detect_lanes expects a 2-D uint8 edge map, got {edges.dtype} {edges.shape}")
     if params.selection == "vp":
-        return _voted(edges, params)
+        return _voted(edges, params, roi_top)
     theta_step = math.radians(params.theta_resolution_deg)
     if params.method == "standard":
         if params.selection == "pair":

@@ -7,7 +7,20 @@ import numpy as np
 from lanepilot.base.messages import Edges, Lanes
 from lanepilot.base.schema.hough import HoughParams
 from lanepilot.stages.hough.core import detect_lanes
+from lanepilot.stages.hough.curves import Curve
+from lanepilot.stages.lanes import Line
 from lanepilot.stages.threads import limit_opencv_threads
+
+
+def lane_fields(line: Line | None, side: str, roi_top: int, height: int) -> dict[str, float | None]:
+    """A lane as the Lanes message carries it: the chord from ``roi_top`` to the bottom row, and its bow."""
+    if line is None:
+        return {f"{side}_slope": None, f"{side}_intercept": None, f"{side}_bow": None}
+    bow = None
+    if isinstance(line, Curve):
+        line = line.reframed(float(roi_top), float(height - 1))
+        bow = line.bow
+    return {f"{side}_slope": line.slope, f"{side}_intercept": line.intercept, f"{side}_bow": bow}
 
 
 class HoughStep:
@@ -20,12 +33,11 @@ class HoughStep:
         self.params = params
 
     def __call__(self, edges: Edges) -> Lanes:
-        found = detect_lanes(edges.image(), self.params)
-        left, right = found.left, found.right
+        found = detect_lanes(edges.image(), self.params, edges.roi_top)
         return Lanes(
             header=edges.header.derive(), width=edges.width, height=edges.height, roi_top=edges.roi_top,
-            left_slope=left.slope if left else None, left_intercept=left.intercept if left else None,
-            right_slope=right.slope if right else None, right_intercept=right.intercept if right else None,
+            **lane_fields(found.left, "left", edges.roi_top, edges.height),
+            **lane_fields(found.right, "right", edges.roi_top, edges.height),
             n_segments=min(found.n_segments, 65535), n_left=min(found.n_left, 65535),
             n_right=min(found.n_right, 65535), truth_center=edges.truth_center, truth_row=edges.truth_row,
             segments=np.asarray(found.segments, dtype=np.int16).reshape(-1, 4))

@@ -26,6 +26,7 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
+from .curves import Curve, grow_curve
 from .pairing import PairResult
 
 __all__ = ["vote_pair"]
@@ -112,8 +113,40 @@ def _still_a_pair(
     return not params.straddle or (xl < 0.5 * width < xr)
 
 
-def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
-    """The ego-lane pair of a binary feature map by vanishing-point voting (None for a side not found)."""
+def curve_rows(height: int, params: HoughParams, roi_top: int | None) -> tuple[float, float]:
+    """The rows a curve spans: the ROI's top row (or, unknown, just below the horizon) to the bottom row."""
+    y_b = float(height - 1)
+    y_h = params.horizon_fraction * (height - 1)
+    top = float(roi_top) if roi_top is not None else y_h + _NEAR_HORIZON * (y_b - y_h)
+    return min(max(top, y_h + 1.0), y_b - 2.0), y_b
+
+
+def _curved(
+    xs: np.ndarray, ys: np.ndarray, line: Line | None, rows: tuple[float, float], y_h: float, tol: float,
+    width: int, params: HoughParams,
+) -> Line | None:
+    """``line`` grown into a curve over its pixels (``curve_max_bow`` > 0), or the line itself."""
+    if line is None or params.lane_model != "curve":
+        return line
+    max_bow = params.curve_max_bow * width
+    grown = grow_curve(xs, ys, line, rows, y_h, 2.0 * tol, max_bow, 0.5 * max_bow)
+    return grown if grown is not None else Curve.of(line, *rows)
+
+
+def _curves_a_pair(left: Line, right: Line, rows: tuple[float, float], width: int, params: HoughParams) -> bool:
+    """The grown pair is still a lane: its width at the bottom row in range, and apart at every row."""
+    ys = np.linspace(rows[0], rows[1], 5)
+    gap = np.array([right.x_at(y) - left.x_at(y) for y in ys])
+    lane = gap[-1]
+    low, high = params.lane_width_range
+    return bool(np.all(gap > 0) and low * width <= lane <= high * width)
+
+
+def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None) -> PairResult:
+    """The ego-lane pair of a binary feature map by vanishing-point voting (None for a side not found).
+
+    With ``lane_model = "curve"`` the lanes are ``Curve``s between ``roi_top`` and the bottom row.
+    """
     height, width = edges.shape
     y_b = float(height - 1)
     y_h = params.horizon_fraction * (height - 1)
@@ -185,6 +218,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
     if params.straddle:
         ok &= (xl[:, None] < 0.5 * width) & (xr[None, :] > 0.5 * width)
     tol = params.cluster_tolerance * width
+    rows = curve_rows(height, params, roi_top)
 
     def line_to(vp: float, xb: float) -> Line:
         return _refit(xs, ys, Line.through(vp, y_h, xb, y_b), y_h, y_b, tol)
@@ -203,6 +237,12 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
             left = line_to(float(hl[i]), float(xl[i]))
             right = line_to(float(hr[j]), float(xr[j]))
             if _still_a_pair(left, right, width, y_h, y_b, step, params):
+                bent_l = _curved(xs, ys, left, rows, y_h, tol, width, params)
+                bent_r = _curved(xs, ys, right, rows, y_h, tol, width, params)
+                if bent_l is not None and bent_r is not None and _curves_a_pair(bent_l, bent_r, rows, width, params):
+                    left, right = bent_l, bent_r
+                elif params.lane_model == "curve":
+                    left, right = Curve.of(left, *rows), Curve.of(right, *rows)
                 return PairResult(left=left, right=right, n_left=int(round(sl[i])), n_right=int(round(sr[j])))
     if not params.single_side:
         return empty
@@ -211,6 +251,6 @@ def vote_pair(edges: np.ndarray, params: HoughParams) -> PairResult:
         return empty
     side_score = score_l if best_l >= best_r else score_r
     v, b = np.unravel_index(int(np.argmax(side_score)), side_score.shape)
-    line = line_to(float(vps[v]), float(centres[b]))
+    line = _curved(xs, ys, line_to(float(vps[v]), float(centres[b])), rows, y_h, tol, width, params)
     votes = int(round(side_score[v, b]))
     return PairResult(line, None, votes, 0) if best_l >= best_r else PairResult(None, line, 0, votes)

@@ -28,6 +28,13 @@ agreeing with each other restarts at once: the filter, not the lane, is wrong (a
 reverses a lane's motion within a few frames, and the constant-velocity prediction runs off the
 other way). A prediction that leaves the frame by more than a frame's width is dropped (lost) at once.
 
+Curved lanes (``Curve``, from the ``curve`` lane model): the (rho, theta) filter tracks the lane's
+chord between the ROI's top and bottom rows, so everything above holds unchanged (the gate, the life
+cycle, the position at the ROI's top row, which is the chord's); the bow, how far the curve's middle
+lies off its chord, has a random-walk Kalman filter of its own beside it (``bow_process_std_px`` a
+frame, measured with ``measurement_std_px``), updated whenever the chord's detection is accepted and
+started with it. Straight detections give straight tracked lanes, exactly as before.
+
 Pixel-valued parameters are given for a 320-pixel-wide frame (the paper's) and scaled by
 ``width / 320``.
 
@@ -47,6 +54,7 @@ from filterpy.kalman import KalmanFilter
 
 from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
 
+from ..hough.curves import Curve
 from ..lanes import Line, rho_theta_through
 
 __all__ = ["LaneTrack", "LaneTracker", "SideStatus", "TrackOutput", "TrackingParams"]
@@ -133,6 +141,9 @@ class LaneTrack:
         self._agreeing = 0
         self._rejected_run = 0
         self.restarted = False
+        self._bow_process_var = (params.bow_process_std_px * scale) ** 2
+        self._bow: float | None = None
+        self._bow_var = 0.0
 
     def _rows_x(self, line: Line) -> tuple[float, float]:
         return line.x_at(self._rows[0]), line.x_at(self._rows[1])
@@ -192,8 +203,37 @@ class LaneTrack:
             return True
         return before is not None and self._close(rows_x, (2 * last[0] - before[0], 2 * last[1] - before[1]))
 
+    def _bow_of(self, detection: Line | None) -> float | None:
+        """The detection's bow between this track's rows, None for a straight one."""
+        if not isinstance(detection, Curve):
+            return None
+        return detection.reframed(*self._rows).bow
+
+    def _step_bow(self, measured: bool, bow: float | None, started: bool) -> None:
+        """The bow's random walk: start with the chord, predict every frame, update with an accepted chord."""
+        if started:
+            self._bow, self._bow_var = bow, self._meas_var
+            return
+        if self._bow is None:
+            if measured and bow is not None:
+                self._bow, self._bow_var = bow, self._meas_var
+            return
+        self._bow_var += self._bow_process_var
+        if measured and bow is not None:
+            gain = self._bow_var / (self._bow_var + self._meas_var)
+            self._bow += gain * (bow - self._bow)
+            self._bow_var *= 1.0 - gain
+
+    def _output_line(self) -> Line | None:
+        line = self._state_line()
+        if line is None or self._bow is None:
+            return line
+        top, bottom = self._rows
+        return Curve.from_rows(line.x_at(top), line.x_at(bottom), self._bow, top, bottom)
+
     def step(self, detection: Line | None) -> SideStatus:
         """Advance one frame with this frame's detection (None if the side was not detected)."""
+        bow = self._bow_of(detection)
         rows_x = self._rows_x(detection) if detection is not None else None
         if rows_x is not None and not all(math.isfinite(v) for v in rows_x):
             rows_x = None
@@ -207,6 +247,7 @@ class LaneTrack:
 
         if self.active:
             self.status = self._step_active(rows_x)
+            self._step_bow(self.status is SideStatus.MEASURED, bow, started=False)
             self._rejected_run = self._rejected_run + 1 if self.status is SideStatus.REJECTED else 0
             if min(self._rejected_run, self._agreeing) >= self._p.restart_after_rejected:
                 self.active = False
@@ -214,12 +255,13 @@ class LaneTrack:
         if not self.active:
             if rows_x is not None and self._agreeing >= self._p.reacquire_frames:
                 self._start(rows_x, previous if self._agreeing > 1 else None)
+                self._step_bow(True, bow, started=True)
                 self.restarted = True
                 self.status = SideStatus.MEASURED
                 log.debug("track (re)started at x=%.1f, %.1f", *rows_x)
             else:
                 self.status = SideStatus.LOST
-        self.line = self._state_line() if self.active else None
+        self.line = self._output_line() if self.active else None
         if self.active and self.line is None:
             self.active = False
             self.status = SideStatus.LOST

@@ -6,12 +6,20 @@ from dataclasses import fields
 
 from lanepilot.base.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
 from lanepilot.base.schema.tracking import TrackingParams
+from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.tracking.core import LaneTracker
 
 
-def _line(slope: float | None, intercept: float | None) -> Line | None:
-    return None if slope is None or intercept is None else Line(slope, intercept)
+def _line(lanes: Lanes, side: str) -> Line | None:
+    """A side of the Lanes message: its line, or the curve its bow makes of that chord."""
+    slope, intercept = getattr(lanes, f"{side}_slope"), getattr(lanes, f"{side}_intercept")
+    if slope is None or intercept is None:
+        return None
+    bow = getattr(lanes, f"{side}_bow")
+    if bow is None or lanes.roi_top >= lanes.height - 1:
+        return Line(slope, intercept)
+    return Curve(slope, intercept, bow, float(lanes.roi_top), float(lanes.height - 1))
 
 
 def _status(name: str) -> int:
@@ -51,8 +59,7 @@ class TrackingStep:
         if self._tracker is None or geometry != self._geometry:
             self._geometry = geometry
             self._tracker = LaneTracker(self.params, *geometry)
-        out = self._tracker.update(_line(lanes.left_slope, lanes.left_intercept),
-                                   _line(lanes.right_slope, lanes.right_intercept))
+        out = self._tracker.update(_line(lanes, "left"), _line(lanes, "right"))
         self.stops += int(out.stop)
         return Steering(
             header=lanes.header.derive(), width=lanes.width, height=lanes.height, roi_top=lanes.roi_top,

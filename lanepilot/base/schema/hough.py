@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 METHODS = ("probabilistic", "standard")
 SELECTIONS = ("average", "pair", "vp")
+LANE_MODELS = ("line", "curve")
 
 
 def _band(value: object, name: str) -> tuple[float, float]:
@@ -66,6 +67,14 @@ class HoughParams:
     ``width_prior`` > 0 (``vp``) scales a pair's votes by ``exp(-width_prior * z**2)``, z being how far
     its width lies from the middle of ``lane_width_range`` in half-ranges: one camera sees one lane
     width, so a pair far from it needs more evidence.
+
+    ``lane_model = "curve"`` (``vp``, ours) lets each chosen line bend: a second-order curve is grown
+    from it over the feature pixels, row band by row band from the bottom up, and fitted robustly
+    (``curves``); it is kept only where the pixels earn the bend over a straight line. The preset
+    picks the model; the camera profile bounds it with ``curve_max_bow``, how far the curve's middle
+    may lie off its chord between the ROI's top and bottom rows, as a fraction of the width (a low
+    camera in a tight turn sees tape bend far more than a high one sees a highway bend). The bow also
+    has a prior of half that, so that a few stray pixels cannot bend a straight lane.
     """
 
     method: str = "probabilistic"  # ours: the paper says "Hough"; HoughLinesP is the issue's default
@@ -88,6 +97,8 @@ class HoughParams:
     vp_range: tuple[float, float] = (0.2, 0.8)  # ours ("vp"): where the vanishing point may lie, of the width
     straddle: bool = False  # ours ("pair", "vp"): the pair must straddle the frame's centre at the bottom row
     width_prior: float = 0.0  # ours ("vp"), off: weight of a Gaussian lane-width prior centred on the range
+    lane_model: str = "line"  # the paper's straight lines; "curve" is ours ("vp" only)
+    curve_max_bow: float = 0.1  # ours ("curve"): lanes may bow this much (of the width) off their chord
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -109,6 +120,10 @@ class HoughParams:
             raise ValueError(f"horizon_fraction must be in [0, 1), got {self.horizon_fraction}")
         if self.vp_tolerance < 0 or self.cluster_tolerance <= 0 or self.min_support < 0:
             raise ValueError("vp_tolerance and min_support must be >= 0, cluster_tolerance > 0")
+        if self.lane_model not in LANE_MODELS:
+            raise ValueError(f"lane_model must be one of {', '.join(LANE_MODELS)}, got {self.lane_model!r}")
+        if not 0.0 <= self.curve_max_bow <= 1.0:
+            raise ValueError(f"curve_max_bow must be in [0, 1], got {self.curve_max_bow}")
         if self.width_prior < 0:
             raise ValueError(f"width_prior must be >= 0, got {self.width_prior}")
         if self.max_candidates < 1:

@@ -76,11 +76,12 @@ class Detector:
         if not self._warm:
             # OpenCV builds some tables on its first call (Lab conversion: about 50 ms here), once per
             # process, which a car pays at start-up; one untimed run keeps it out of ms per frame.
-            detect_lanes(self._pre(frame, out=self._edges), self.config.hough)
+            detect_lanes(self._pre(frame, out=self._edges), self.config.hough, self.roi_top())
             self._warm = True
+        roi_top = self.roi_top()
         start = time.perf_counter()
         edges = self._pre(frame, out=self._edges)
-        found = detect_lanes(edges, self.config.hough)
+        found = detect_lanes(edges, self.config.hough, roi_top)
         ms = 1e3 * (time.perf_counter() - start)
         return Detection(
             left=found.left,
@@ -89,7 +90,7 @@ class Detector:
             image_size=(image.shape[1], image.shape[0]),
             ms=ms,
             raw=found,
-            roi_top=self.roi_top(),
+            roi_top=roi_top,
         )
 
     def edges(self, image: np.ndarray) -> np.ndarray:
