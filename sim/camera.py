@@ -3,7 +3,7 @@ the ground homography.
 
 Pure geometry: numpy in, numpy out, no rendering, clock or bus. ``render.py`` uses the homography to
 draw the floor; tests and the mounting check use the projections directly. A distorted camera
-(``k1``, ``k2``, OpenCV's radial model, see ``lens.py``) projects to distorted pixels, so labels made
+(``k1``, ``k2``, OpenCV's radial model, ``distortion.py``) projects to distorted pixels, so labels made
 with ``View.project`` match the frames ``Lens.remap`` makes; its floor homography is the pinhole part
 only, which is what the renderer draws with before the remap.
 
@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .lens import distort, undistort
+from .distortion import distort, undistort
 
 SENSOR_WIDTH = 640
 SENSOR_HEIGHT = 480
@@ -185,7 +185,7 @@ class View:
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixels (N, 2) of world points (N, 3), through the lens, and their depth along the optical axis (N,).
 
-        Points beyond a distorted lens's valid field (see ``lens.py``) get NaN pixels.
+        Points beyond a distorted lens's valid field (see ``distortion.py``) get NaN pixels.
         """
         cam = (np.asarray(points, dtype=np.float64) - self.centre) @ self.rotation.T
         depth = cam[:, 2]
