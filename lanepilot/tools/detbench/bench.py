@@ -39,7 +39,7 @@ def _cases(name: str, settings: Settings) -> list[Any]:
     from .worlds import world_names
 
     make = grid_cases if name == "closed-loop" else realtime_cases
-    return make(world_names(), bench_tracks(settings), settings.quick)
+    return make(world_names(settings.worlds), bench_tracks(settings), settings.quick)
 
 
 def estimate(name: str, settings: Settings) -> float:

@@ -35,6 +35,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--labels", type=Path, metavar="DIR",
                    help="score this sim-labelled data set (lanepilot simlabels) instead of writing one")
     p.add_argument("--tracks", metavar="NAME|FILE,...", help="closed loop: these tracks instead of the ten built in")
+    p.add_argument("--worlds", metavar="NAME,...", help="closed loop: these worlds instead of every world")
     p.add_argument("--jobs", type=int, default=1, help="closed-loop runs at once (default 1: one sim at a time)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a config key for the chosen detector (repeatable)")
@@ -60,10 +61,15 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         raise ConfigError("--jobs must be >= 1")
     out = args.out or Path("runs") / "bench-detector" / time.strftime("%Y%m%d-%H%M%S")
     tracks = tuple(t.strip() for t in (args.tracks or "").split(",") if t.strip())
+    worlds = tuple(w.strip() for w in (args.worlds or "").split(",") if w.strip())
     settings = Settings(out=out, preset=args.preset, camera=args.camera, quick=args.quick, only=_only(args.only),
-                        data=args.data or default_data_dir(), labels=args.labels, tracks=tracks, jobs=args.jobs,
+                        data=args.data or default_data_dir(), labels=args.labels, tracks=tracks, worlds=worlds,
+                        jobs=args.jobs,
                         overrides=overrides)
     settings.config()  # a bad preset, camera or --set fails here, before any bench starts
+    from .worlds import world_names
+
+    world_names(worlds)  # and so does an unknown world
     return settings
 
 

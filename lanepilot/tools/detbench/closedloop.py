@@ -266,7 +266,7 @@ def bench_tracks(settings: Settings) -> list[str]:
 
 
 def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResult:
-    worlds = world_names()
+    worlds = world_names(settings.worlds)
     result = BenchResult("closed-loop", "Closed loop, lockstep grid (every world)", GRID_COLUMNS, label_cells=3)
     cases = grid_cases(worlds, bench_tracks(settings), settings.quick)
 
@@ -284,7 +284,7 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResu
 
 
 def run_realtime(settings: Settings, estimate: Callable[[Case], float]) -> BenchResult:
-    worlds = world_names()
+    worlds = world_names(settings.worlds)
     result = BenchResult("realtime", "Closed loop, real-time cases (each world's hardest track)", REALTIME_COLUMNS,
                          label_cells=3)
     cases = realtime_cases(worlds, bench_tracks(settings), settings.quick)

@@ -35,6 +35,8 @@ class Settings:
     labels: Path | None = None
     tracks: tuple[str, ...] = ()
     """Closed loop: these tracks (names or files) instead of the built-in ten."""
+    worlds: tuple[str, ...] = ()
+    """Closed loop: these worlds instead of every world."""
     jobs: int = 1
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
 

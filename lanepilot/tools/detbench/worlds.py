@@ -1,8 +1,8 @@
 """The simulator's worlds as the closed-loop benches see them: names, the run's params, the hardest track.
 
-Worlds are the simulator's (``sim.worldfile``); before it had any, there is one, its own floor,
-called ``default`` here. A world is handed to a run the way ``lanepilot simlabels`` does it, through
-``WorldParams.world`` when the simulator has that field.
+Worlds are the simulator's (``sim.worldfile``); before it had any, there was one, its own floor,
+called ``default`` here. A run is put in a world through ``WorldParams.world``, with the track's own
+``world`` key overruled (``world_from_track``), so every track is driven in every world.
 """
 
 from __future__ import annotations
@@ -28,11 +28,16 @@ def _worldfile() -> Any:
     return worldfile
 
 
-def world_names() -> list[str]:
-    """Every world the simulator has, or ``default`` before it had world files."""
+def world_names(chosen: Sequence[str] = ()) -> list[str]:
+    """The worlds to run: ``chosen`` (checked), else every world the simulator has (``default`` before
+    it had world files)."""
     module = _worldfile()
     names = list(module.names()) if module is not None else []
-    return names or [DEFAULT_WORLD]
+    available = names or [DEFAULT_WORLD]
+    unknown = [w for w in chosen if w not in available and not w.endswith(".toml")]
+    if unknown:
+        raise ConfigError(f"unknown world {', '.join(unknown)}; have {', '.join(available)}")
+    return list(chosen) or available
 
 
 def world_params(world: str) -> Any:
@@ -42,9 +47,13 @@ def world_params(world: str) -> Any:
     params = WorldParams()
     if world == DEFAULT_WORLD:
         return params
-    if "world" not in {f.name for f in dataclasses.fields(params)}:
+    names = {f.name for f in dataclasses.fields(params)}
+    if "world" not in names:
         raise ConfigError(f"this simulator has no WorldParams.world: cannot drive in world {world!r}")
-    return dataclasses.replace(params, world=world)
+    changes: dict[str, Any] = {"world": world}
+    if "world_from_track" in names:
+        changes["world_from_track"] = False
+    return dataclasses.replace(params, **changes)
 
 
 def hardest_track(world: str, tracks: Sequence[str]) -> str:
