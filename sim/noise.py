@@ -12,8 +12,8 @@ import numpy as np
 _M32 = np.uint64(0xFFFFFFFF)
 
 
-def _hash(i: np.ndarray, j: np.ndarray, seed: int) -> np.ndarray:
-    """Uniform [0, 1) per integer node (i, j), a pure function of (i, j, seed)."""
+def hash_nodes(i: np.ndarray, j: np.ndarray, seed: int) -> np.ndarray:
+    """Uniform [0, 1) per integer node (i, j), a pure function of (i, j, seed): boards, tiles, lights."""
     h = (i.astype(np.uint64) * np.uint64(374761393) + j.astype(np.uint64) * np.uint64(668265263)
          + np.uint64(seed & 0xFFFFFFFF) * np.uint64(2246822519)) & _M32
     h = ((h ^ (h >> np.uint64(13))) * np.uint64(1274126177)) & _M32
@@ -36,7 +36,7 @@ def _axis(start: int, size: int, cell: int) -> tuple[np.ndarray, np.ndarray, int
 def white_noise(u0: int, v0: int, width: int, height: int, seed: int) -> np.ndarray:
     """Independent uniform [0, 1) per pixel (float32): the finest grain, seamless by construction."""
     jj, ii = np.meshgrid(np.arange(v0, v0 + height), np.arange(u0, u0 + width), indexing="ij")
-    return _hash(ii, jj, seed)
+    return hash_nodes(ii, jj, seed)
 
 
 def value_noise(u0: int, v0: int, width: int, height: int, cell: int, seed: int) -> np.ndarray:
@@ -44,6 +44,6 @@ def value_noise(u0: int, v0: int, width: int, height: int, cell: int, seed: int)
     bx, fx, i0, nx = _axis(u0, width, cell)
     by, fy, j0, ny = _axis(v0, height, cell)
     jj, ii = np.meshgrid(np.arange(j0, j0 + ny), np.arange(i0, i0 + nx), indexing="ij")
-    grid = _hash(ii, jj, seed)
+    grid = hash_nodes(ii, jj, seed)
     rows = grid[by] * (1.0 - fy)[:, None] + grid[by + 1] * fy[:, None]
     return rows[:, bx] * (1.0 - fx) + rows[:, bx + 1] * fx

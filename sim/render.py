@@ -1,9 +1,12 @@
-"""The camera image: the floor texture warped by the camera's floor homography, then the camera's flaws.
+"""The camera image: the scene of a world through the camera's floor homography, then the camera's flaws.
 
-One ``cv2.warpPerspective`` from a crop of the floor texture draws the floor up to ``FAR_M`` ahead;
-above that line a backdrop (the room's wall) is drawn. Then, in image space: auto-exposure gain,
-vignetting, the glare of ceiling lights mirrored in the floor, optical blur and motion blur (bumps),
-and sensor noise. About 3 ms a frame at 640x480 on one core.
+The scene (``Renderer.scene``, BGR): one ``cv2.warpPerspective`` from a crop of the floor texture
+draws the floor up to ``FAR_M`` ahead; above that line the world's backdrop (``backdrop.py``: the
+studio's plain wall, or a room with furniture and windows); a glossy floor adds the room's mirror
+image and the highlights of the ceiling lights (``specular.py``) and the tracks' glare hazards. Then
+the camera's flaws (``Renderer.camera_flaws``, one method so a camera model can replace it):
+auto-exposure gain, vignetting, optical blur and motion blur (bumps), and sensor noise. The studio
+world takes about 3-4 ms a frame at 640x480 on one core; the others are measured in sim/README.md.
 
 Pure: a pose, a mount and a frame index in, a BGR image out. Noise is a window into precomputed
 noise fields chosen by the frame index and seed, so a frame renders the same every time.
@@ -17,8 +20,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .backdrop import make_backdrop
 from .camera import Intrinsics, Mount, Pose, View
+from .specular import Highlights
 from .texture import FloorTexture
+from .worldspec import WorldSpec
 
 FAR_M = 4.0
 """How far ahead the floor is drawn; the ROI's top row looks about 1 m ahead."""
@@ -48,27 +54,33 @@ class GlareSpot:
 
 
 class Renderer:
-    """Renders camera frames of one floor texture; keeps its precomputed fields between frames."""
+    """Renders camera frames of one floor texture in one world; keeps its precomputed fields between frames.
 
-    def __init__(self, texture: FloorTexture, intrinsics: Intrinsics, look: CameraLook, seed: int = 0) -> None:
+    Two steps, kept apart so that a camera model can replace the second: ``scene`` (what reaches the
+    lens: floor, tape, backdrop, reflections, in colour) and ``camera_flaws`` (exposure, vignetting,
+    blur, motion blur, sensor noise).
+    """
+
+    def __init__(self, texture: FloorTexture, intrinsics: Intrinsics, look: CameraLook, seed: int = 0,
+                 world: WorldSpec | None = None) -> None:
         self.texture = texture
         self.k = intrinsics
         self.look = look
         self.seed = seed
+        self.world = world if world is not None else texture.world
         w, h = intrinsics.width, intrinsics.height
         rng = np.random.default_rng(seed + 7919)
-        rows = np.arange(h, dtype=np.float32)[:, None]
-        self._wall = np.clip(look.wall_brightness + 25.0 * rows / h
-                             + 6.0 * cv2.resize(rng.normal(0, 1, (1, 16)).astype(np.float32), (w, h)), 0, 255
-                             ).astype(np.uint8)
+        self.backdrop = make_backdrop(self.world, intrinsics, FAR_M, look.wall_brightness, rng)
+        self.highlights = Highlights(self.world, intrinsics)
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
         r2 = ((xx - intrinsics.cx) ** 2 + (yy - intrinsics.cy) ** 2) / (intrinsics.cx ** 2 + intrinsics.cy ** 2)
-        self._vignette = np.clip(255.0 * (1.0 - look.vignette * r2), 0, 255).astype(np.uint8)
+        self._vignette = _Field(np.clip(255.0 * (1.0 - look.vignette * r2), 0, 255).astype(np.uint8))
         if look.noise_sigma > 0:
             noise = rng.normal(0.0, look.noise_sigma, (h + NOISE_PAD, w + NOISE_PAD)).astype(np.float32)
-            self._noise_pos = np.clip(noise, 0, 255).astype(np.uint8)
-            self._noise_neg = np.clip(-noise, 0, 255).astype(np.uint8)
+            self._noise_pos = _Field(np.clip(noise, 0, 255).astype(np.uint8))
+            self._noise_neg = _Field(np.clip(-noise, 0, 255).astype(np.uint8))
         self._mask = np.zeros((h, w), dtype=np.uint8)
+        self._floor_mask = np.zeros((h, w), dtype=np.uint8)
         size = 129
         g = cv2.getGaussianKernel(size, size / 6.0)
         blob = g @ g.T
@@ -85,11 +97,16 @@ class Renderer:
         return float(pts[:, 0].min()), float(pts[:, 1].min()), float(pts[:, 0].max()), float(pts[:, 1].max())
 
     def floor(self, view: View) -> np.ndarray:
-        """The floor and backdrop as the lens sees them, before the camera's own flaws (grey, uint8)."""
-        crop, to_world = self.texture.region(*self.floor_region(view))
+        """The floor and backdrop as the lens sees them, before the lights' reflections and the camera's
+        flaws: BGR, or grey for the studio world (nothing in it has a colour)."""
+        crop, to_world = self.texture.region_stored(*self.floor_region(view))
         m = view.floor_homography() @ to_world
         w, h = self.k.width, self.k.height
         image = cv2.warpPerspective(crop, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        env = self.backdrop.environment(view)
+        if image.ndim == 3 and env.ndim == 2:
+            env = cv2.cvtColor(env, cv2.COLOR_GRAY2BGR)
+        self._mask[:] = 0
         a, b = view.floor_line_at_distance(FAR_M)
         uv, depth = view.project_floor(np.array([a, b]))
         if np.all(depth > 0):
@@ -98,36 +115,54 @@ class Renderer:
             left_y = ya + slope * (0 - xa)
             right_y = ya + slope * (w - 1 - xa)
             poly = np.array([[0, -1], [w, -1], [w, right_y], [0, left_y]], dtype=np.float64)
-            self._mask[:] = 0
             cv2.fillPoly(self._mask, [np.round(poly * 16).astype(np.int32)], 255, lineType=cv2.LINE_8, shift=4)
-            cv2.copyTo(self._wall, self._mask, image)
         else:
-            image[:] = self._wall
+            self._mask[:] = 255
+        cv2.bitwise_not(self._mask, dst=self._floor_mask)
+        if self.backdrop.reflective:
+            cv2.add(image, env, dst=image, mask=self._floor_mask)
+        cv2.copyTo(env, self._mask, image)
         return image
 
-    def render(self, pose: Pose, mount: Mount, index: int, *, exposure: float = 1.0, motion_blur_px: float = 0.0,
-               glare: tuple[GlareSpot, ...] = ()) -> np.ndarray:
-        """Frame ``index`` from ``pose`` with the camera on ``mount``: a BGR uint8 image."""
-        view = View.of(pose, mount, self.k)
+    def scene(self, view: View, glare: tuple[GlareSpot, ...] = ()) -> np.ndarray:
+        """What reaches the lens from ``view``: floor, backdrop, and the lights mirrored in the floor (BGR)."""
         image = self.floor(view)
-        if exposure != 1.0:
-            image = cv2.convertScaleAbs(image, alpha=exposure)
-        cv2.multiply(image, self._vignette, dst=image, scale=1.0 / 255.0)
+        if self.highlights:
+            if image.ndim == 2:
+                image = cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+            self.highlights.add(image, view, self._floor_mask)
         for spot in glare:
             self._add_glare(image, view, spot)
+        return image
+
+    def camera_flaws(self, image: np.ndarray, index: int, *, exposure: float = 1.0,
+                     motion_blur_px: float = 0.0) -> np.ndarray:
+        """The camera's own flaws on a scene image (BGR, or grey), in place where it can: exposure gain,
+        vignetting, optical blur, motion blur, and sensor noise chosen by the frame ``index`` and the
+        seed (the same in every channel). Returns BGR."""
+        if exposure != 1.0:
+            image = cv2.convertScaleAbs(image, alpha=exposure)
+        channels = 1 if image.ndim == 2 else 3
+        cv2.multiply(image, self._vignette.of(channels), dst=image, scale=1.0 / 255.0)
         if self.look.blur_sigma_px > 0:
             image = cv2.GaussianBlur(image, (0, 0), self.look.blur_sigma_px)
         n = int(round(motion_blur_px))
         if n >= 2:
             image = cv2.blur(image, (1, n))
         if self.look.noise_sigma > 0:
-            h, w = image.shape
+            h, w = image.shape[:2]
             mix = (index * 2654435761 + self.seed * 40503) & 0xFFFFFFFF
             dy, dx = mix % NOISE_PAD, (mix >> 8) % NOISE_PAD
             ey, ex = (mix >> 16) % NOISE_PAD, (mix >> 24) % NOISE_PAD
-            cv2.add(image, self._noise_pos[dy:dy + h, dx:dx + w], dst=image)
-            cv2.subtract(image, self._noise_neg[ey:ey + h, ex:ex + w], dst=image)
-        return cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+            cv2.add(image, self._noise_pos.of(channels)[dy:dy + h, dx:dx + w], dst=image)
+            cv2.subtract(image, self._noise_neg.of(channels)[ey:ey + h, ex:ex + w], dst=image)
+        return image if channels == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+
+    def render(self, pose: Pose, mount: Mount, index: int, *, exposure: float = 1.0, motion_blur_px: float = 0.0,
+               glare: tuple[GlareSpot, ...] = ()) -> np.ndarray:
+        """Frame ``index`` from ``pose`` with the camera on ``mount``: a BGR uint8 image."""
+        view = View.of(pose, mount, self.k)
+        return self.camera_flaws(self.scene(view, glare), index, exposure=exposure, motion_blur_px=motion_blur_px)
 
     def _add_glare(self, image: np.ndarray, view: View, spot: GlareSpot) -> None:
         """The light's mirror image below the floor, seen through the floor: a soft saturating blob."""
@@ -136,7 +171,7 @@ class Renderer:
             return
         u, v = uv[0]
         r = spot.radius_px
-        h, w = image.shape
+        h, w = image.shape[:2]
         if not (-r < u < w + r and -r < v < h + r):
             return
         size = max(3, int(2 * r) | 1)
@@ -146,6 +181,8 @@ class Renderer:
         if xa >= xb or ya >= yb:
             return
         patch = blob[ya - y0:yb - y0, xa - x0:xb - x0]
+        if image.ndim == 3:
+            patch = patch[..., None]
         region = image[ya:yb, xa:xb]
         np.copyto(region, np.clip(region.astype(np.float32) + patch, 0, 255).astype(np.uint8))
 
@@ -153,3 +190,18 @@ class Renderer:
 def motion_blur_px(pitch_rate_dps: float, intrinsics: Intrinsics, exposure_time_s: float) -> float:
     """Vertical smear of a pitch rate (degrees/s) during one exposure, in pixels."""
     return abs(math.radians(pitch_rate_dps)) * intrinsics.f * exposure_time_s
+
+
+class _Field:
+    """A one-channel field (vignetting, noise) and, made when first asked for, its three-channel copy."""
+
+    def __init__(self, grey: np.ndarray) -> None:
+        self.grey = grey
+        self._bgr: np.ndarray | None = None
+
+    def of(self, channels: int) -> np.ndarray:
+        if channels == 1:
+            return self.grey
+        if self._bgr is None:
+            self._bgr = cv2.cvtColor(self.grey, cv2.COLOR_GRAY2BGR)
+        return self._bgr

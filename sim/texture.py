@@ -1,12 +1,13 @@
 """The top-down floor texture of a track: floor, tape lines, wear and light, rendered once, by tiles.
 
-The texture is one grey image over the track's bounding box (plus a margin the camera can see), at
+The texture is one BGR image over the track's bounding box (plus a margin the camera can see), at
 ``RES_M`` metres a pixel. Its array is allocated zeroed, which costs no memory until written, and is
 filled a tile at a time the first time the camera (or the video inset) looks at it, so a long track
-only ever renders the floor near its line. Every tile is a pure function of the track: floor noise
-and wear come from world-anchored value noise (``noise.py``) and the tape and light patches are drawn
-from polygons in world coordinates, so tiles join without seams and a run renders the same floor
-every time.
+only ever renders the floor near its line. Every tile is a pure function of the track and the world
+(``worldspec``): the floor pattern (``floors.py``) and wear come from world-anchored noise and hashes,
+and the tape and light patches are drawn from polygons in world coordinates, so tiles join without
+seams and a run renders the same floor every time. The studio world's tiles are grey in all three
+channels, exactly the grey floor of before worlds.
 
 Pixel (u, v) has its centre at world (x0 + u * RES_M, y1 - v * RES_M): u runs east, v south, so the
 image reads like a map with north up.
@@ -21,8 +22,10 @@ import cv2
 import numpy as np
 
 from .centreline import Centreline
+from .floors import floor_tile
 from .noise import value_noise, white_noise
 from .track import Faint, Gap, Light, Track
+from .worldspec import WorldSpec
 
 RES_M = 0.004
 TILE = 512
@@ -34,6 +37,8 @@ polygons, and a tile only draws the pieces that touch it."""
 _SHIFT = 3
 _LIGHT_SCALE = 8
 """Light patches are drawn and blurred at 1/8 of the texture's resolution, then scaled up."""
+WORLD_SEED_STRIDE = 1000003
+"""A world's seed shifts every floor seed by this much (seed 0: the track's own floor)."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,8 @@ class Piece:
     softness_m: float = 0.0
     group: int = 0
     """Light pieces of one hazard share a group: drawn together, so their overlaps do not add up."""
+    side: str = ""
+    """Tape pieces: "left" or "right" (a world may colour them differently)."""
 
 
 def _band_polygon(line: Centreline, idx: np.ndarray, inner: float, outer: float) -> np.ndarray:
@@ -115,7 +122,7 @@ def tape_pieces(track: Track, line: Centreline) -> list[Piece]:
                 continue
             for idx in _chunks(start, stop, line.n, line.closed):
                 poly = _band_polygon(line, idx, sign * half, sign * (half + track.tape_width_m))
-                pieces.append(Piece(poly, _bbox(poly), alpha=float(alpha), wear=float(wear)))
+                pieces.append(Piece(poly, _bbox(poly), alpha=float(alpha), wear=float(wear), side=side))
     return pieces
 
 
@@ -142,15 +149,19 @@ def light_pieces(track: Track, line: Centreline) -> list[Piece]:
 
 
 class FloorTexture:
-    """The track's floor as a lazily tiled grey image; ``region`` hands the renderer a crop of it."""
+    """The track's floor in a world as a lazily tiled BGR image; ``region_bgr`` hands the renderer a crop."""
 
-    def __init__(self, track: Track, line: Centreline) -> None:
+    def __init__(self, track: Track, line: Centreline, world: WorldSpec | None = None) -> None:
         self.track = track
+        self.world = world if world is not None else WorldSpec(name="studio")
+        self.seed = track.seed + WORLD_SEED_STRIDE * self.world.seed
         x0, y0, x1, y1 = line.bounds(MARGIN_M)
         cols = math.ceil((x1 - x0) / RES_M / TILE) * TILE
         rows = math.ceil((y1 - y0) / RES_M / TILE) * TILE
         self.x0, self.y1 = x0, y0 + rows * RES_M
-        self.image = np.zeros((rows, cols), dtype=np.uint8)
+        self.channels = 1 if self.world.grey else 3
+        """The studio world's floor is stored grey (a third of the memory and the warping), others BGR."""
+        self.image = np.zeros((rows, cols, 3) if self.channels == 3 else (rows, cols), dtype=np.uint8)
         self._done = np.zeros((rows // TILE, cols // TILE), dtype=bool)
         self._tape = tape_pieces(track, line)
         self._light = light_pieces(track, line)
@@ -158,7 +169,8 @@ class FloorTexture:
 
     @property
     def shape(self) -> tuple[int, int]:
-        return self.image.shape  # type: ignore[return-value]
+        """Rows and columns (the image has three channels more)."""
+        return self.image.shape[:2]  # type: ignore[return-value]
 
     def to_pixels(self, xy: np.ndarray) -> np.ndarray:
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
@@ -169,8 +181,20 @@ class FloorTexture:
         return np.array([[RES_M, 0.0, self.x0 + u0 * RES_M], [0.0, -RES_M, self.y1 - v0 * RES_M], [0.0, 0.0, 1.0]])
 
     def region(self, x_min: float, y_min: float, x_max: float, y_max: float) -> tuple[np.ndarray, np.ndarray]:
-        """The rendered crop covering a world rectangle (clipped to the texture) and its pixel->world map."""
-        rows, cols = self.image.shape
+        """``region_stored`` in grey (for callers that draw the floor in grey, like the video's inset)."""
+        crop, to_world = self.region_stored(x_min, y_min, x_max, y_max)
+        return (crop if crop.ndim == 2 else cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY)), to_world
+
+    def region_bgr(self, x_min: float, y_min: float, x_max: float, y_max: float) -> tuple[np.ndarray, np.ndarray]:
+        """``region_stored`` in BGR."""
+        crop, to_world = self.region_stored(x_min, y_min, x_max, y_max)
+        return (crop if crop.ndim == 3 else cv2.cvtColor(crop, cv2.COLOR_GRAY2BGR)), to_world
+
+    def region_stored(self, x_min: float, y_min: float, x_max: float, y_max: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The rendered crop covering a world rectangle (clipped to the texture), as stored (grey for the
+        studio world, else BGR), and its pixel->world map."""
+        rows, cols = self.shape
         corners = self.to_pixels(np.array([[x_min, y_max], [x_max, y_min]]))
         u0 = int(np.clip(math.floor(corners[0, 0]), 0, cols - 1))
         v0 = int(np.clip(math.floor(corners[0, 1]), 0, rows - 1))
@@ -184,7 +208,9 @@ class FloorTexture:
         for ti in range(v0 // TILE, (v1 - 1) // TILE + 1):
             for tj in range(u0 // TILE, (u1 - 1) // TILE + 1):
                 if not self._done[ti, tj]:
-                    self.image[ti * TILE:(ti + 1) * TILE, tj * TILE:(tj + 1) * TILE] = self.render_tile(ti, tj)
+                    tile = self.render_tile(ti, tj)
+                    self.image[ti * TILE:(ti + 1) * TILE, tj * TILE:(tj + 1) * TILE] = (
+                        tile if self.channels == 3 else tile[..., 0])
                     self._done[ti, tj] = True
                     self.tiles_rendered += 1
 
@@ -203,22 +229,60 @@ class FloorTexture:
         return np.round(px * (1 << _SHIFT)).astype(np.int32)
 
     def render_tile(self, ti: int, tj: int) -> np.ndarray:
-        """One TILE x TILE tile: floor noise, tape with faint and worn stretches, then light patches."""
+        """One TILE x TILE x 3 tile: the world's floor, tape with faint and worn stretches, light patches."""
         look = self.track.look
-        seed = self.track.seed
+        seed = self.seed
         u0, v0 = tj * TILE, ti * TILE
-        blotch = value_noise(u0, v0, TILE, TILE, 64, seed) + 0.5 * value_noise(u0, v0, TILE, TILE, 16, seed + 1)
-        grain = white_noise(u0, v0, TILE, TILE, seed + 2)
-        floor = look.floor_brightness + look.floor_blotch * (blotch - 0.75) * 1.6 + look.floor_grain * (grain - 0.5) * 2
+        floor = floor_tile(self.world.floor, look, self.x0, self.y1, u0, v0, TILE, seed)
+        tile = floor
+        for colour, pieces in self._tape_groups().items():
+            tape = self._tape_alpha(pieces, ti, tj)
+            if tape is None:
+                continue
+            value = self._tape_value(colour, look.tape_brightness, u0, v0, seed)
+            if tile.ndim == 2 and value.ndim == 2:
+                tile = tile + tape * (value - tile)
+            else:
+                tile = _bgr(tile) + tape[..., None] * (_bgr(value) - _bgr(tile))
+        light = self._light_map(ti, tj)
+        if light is not None:
+            tile = tile * (light if tile.ndim == 2 else light[..., None])
+        return _bgr(np.clip(tile, 0, 255).astype(np.uint8))
+
+    def _tape_groups(self) -> dict[tuple[float, float, float] | None, list[Piece]]:
+        """Tape pieces by the colour their side has in this world (one group when both sides match)."""
+        groups: dict[tuple[float, float, float] | None, list[Piece]] = {}
+        for piece in self._tape:
+            groups.setdefault(self.world.tape.side_colour(piece.side), []).append(piece)
+        return groups
+
+    def _tape_value(self, colour: tuple[float, float, float] | None, grey: float, u0: int, v0: int,
+                    seed: int) -> np.ndarray:
+        """The tape's own colour over the tile: the track's grey, or the world's BGR with its grain."""
+        tape = self.world.tape
+        base = np.full((1, 1), grey, dtype=np.float32) if colour is None else np.asarray(colour, np.float32)[None, None]
+        if not tape.grain:
+            return base
+        grain = tape.grain * (white_noise(u0, v0, TILE, TILE, seed + 5) - 0.5) * 2.0
+        return base + (grain if colour is None else grain[..., None])
+
+    def _tape_alpha(self, pieces: list[Piece], ti: int, tj: int) -> np.ndarray | None:
+        """Coverage (0..1) of these tape pieces over one tile, with wear rubbed off; None if none touch it."""
+        seed = self.seed
+        u0, v0 = tj * TILE, ti * TILE
         box = self._tile_world_bbox(ti, tj, 0.05)
+        near = [p for p in pieces if self._touches(p, box)]
+        if not near:
+            return None
         alpha = np.zeros((TILE, TILE), dtype=np.uint8)
         worn = np.zeros((TILE, TILE), dtype=np.uint8)
-        for piece in self._tape:
-            if self._touches(piece, box):
-                poly = [self._poly_px(piece.points, u0, v0)]
-                cv2.fillPoly(alpha, poly, int(round(255 * piece.alpha)), lineType=cv2.LINE_AA, shift=_SHIFT)
-                if piece.wear > 0:
-                    cv2.fillPoly(worn, poly, int(round(255 * piece.wear)), lineType=cv2.LINE_8, shift=_SHIFT)
+        world_wear = self.world.tape.wear
+        for piece in near:
+            poly = [self._poly_px(piece.points, u0, v0)]
+            cv2.fillPoly(alpha, poly, int(round(255 * piece.alpha)), lineType=cv2.LINE_AA, shift=_SHIFT)
+            wear = 1.0 - (1.0 - piece.wear) * (1.0 - world_wear)
+            if wear > 0:
+                cv2.fillPoly(worn, poly, int(round(255 * wear)), lineType=cv2.LINE_8, shift=_SHIFT)
         tape = alpha.astype(np.float32) / 255.0
         if worn.any():
             worn = cv2.dilate(worn, np.ones((3, 3), np.uint8))
@@ -226,11 +290,7 @@ class FloorTexture:
                                                                                      seed + 4) * 0.3
             keep = np.clip((patches - worn.astype(np.float32) / 255.0 * 0.8 - 0.1) / 0.08, 0.0, 1.0)
             tape *= np.where(worn > 0, keep, 1.0)
-        tile = floor + tape * (look.tape_brightness - floor)
-        light = self._light_map(ti, tj)
-        if light is not None:
-            tile *= light
-        return np.clip(tile, 0, 255).astype(np.uint8)
+        return tape
 
     def _light_map(self, ti: int, tj: int) -> np.ndarray | None:
         """Multiplicative light for one tile, or None when no light patch reaches it."""
@@ -257,3 +317,12 @@ class FloorTexture:
             total += (members[0].gain - 1.0) * canvas
         core = total[pad_px:pad_px + TILE // scale, pad_px:pad_px + TILE // scale]
         return 1.0 + cv2.resize(core, (TILE, TILE), interpolation=cv2.INTER_LINEAR)
+
+
+def _bgr(image: np.ndarray) -> np.ndarray:
+    """A grey image (H, W) as three equal channels; a (1, 1) value or a BGR image as it is."""
+    if image.ndim == 3:
+        return image
+    if image.shape == (1, 1):
+        return image[..., None]
+    return np.repeat(image[..., None], 3, axis=2)

@@ -136,6 +136,8 @@ class Track:
     hazards: tuple[Hazard, ...] = ()
     look: Look = field(default_factory=Look)
     source: str = ""
+    world: str | None = None
+    """The world this track is drawn in by default (``worldfile``), or None for the run's."""
 
     @property
     def lap_length_m(self) -> float:

@@ -16,6 +16,7 @@ the centre line of one lap, from the start.
     lane_width_m = 0.50                # between the inner edges of the two tape lines
     tape_width_m = 0.05
     seed = 1                           # floor texture, wear patterns
+    world = "wood"                     # optional: the world it is drawn in (sim/worlds, or a .toml path)
     start = { x = 0.0, y = 0.0, heading_deg = 0.0 }
     segments = [ { straight = 12.0 }, { arc = 180.0, radius = 3.0 }, ... ]   # arc > 0 turns left
 
@@ -41,6 +42,8 @@ from pathlib import Path
 from typing import Any
 
 from .track import HAZARD_TYPES, Exposure, Faint, Hazard, Light, Look, Segment, Track
+from .worldfile import WorldError
+from .worldfile import load as load_world
 
 TRACKS_DIR = Path(__file__).resolve().parent / "tracks"
 CLOSE_TOLERANCE_M = 0.02
@@ -69,7 +72,7 @@ REQUIRED_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 _TOP_KEYS = {"name", "title", "description", "closed", "laps", "lane_width_m", "tape_width_m", "seed", "start",
-             "segments", "floor", "tape", "hazards"}
+             "segments", "floor", "tape", "hazards", "world"}
 
 
 def _number(where: str, value: Any, *, positive: bool = False, minimum: float | None = None) -> float:
@@ -171,12 +174,17 @@ def parse_track(data: dict[str, Any], origin: str, default_name: str = "track") 
         raise TrackError(f"{origin}: hazards: expected an array of tables ([[hazards]])")
     hazards = tuple(_hazard(f"{origin}: hazards[{i}]", h, lap) for i, h in enumerate(raw_hazards))
     name = data.get("name", default_name)
-    for key in ("name", "title", "description"):
+    for key in ("name", "title", "description", "world"):
         if not isinstance(data.get(key, ""), str):
             raise TrackError(f"{origin}: {key}: expected a string")
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise TrackError(f"{origin}: seed = {seed!r}: expected an integer")
+    if "world" in data:
+        try:
+            load_world(data["world"])
+        except WorldError as error:
+            raise TrackError(f"{origin}: world = {data['world']!r}: {error}") from None
     track = Track(
         name=name, title=data.get("title", name), description=data.get("description", ""), closed=closed,
         laps=laps,
@@ -185,7 +193,7 @@ def parse_track(data: dict[str, Any], origin: str, default_name: str = "track") 
         seed=seed, start_x=_number(f"{origin}: start x", start.get("x", 0.0)),
         start_y=_number(f"{origin}: start y", start.get("y", 0.0)),
         start_heading_deg=_number(f"{origin}: start heading_deg", start.get("heading_deg", 0.0)),
-        segments=segments, hazards=hazards, look=Look(**look_kwargs), source=origin,
+        segments=segments, hazards=hazards, look=Look(**look_kwargs), source=origin, world=data.get("world"),
     )
     if closed:
         _check_closes(track, origin)

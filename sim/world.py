@@ -24,6 +24,8 @@ from .render import CameraLook, GlareSpot, Renderer, motion_blur_px
 from .texture import FloorTexture
 from .track import Bump, Exposure, Glare, Track
 from .vehicle import Vehicle, VehicleParams
+from .worldfile import DEFAULT_WORLD, load, with_seed
+from .worldspec import WorldSpec
 
 PROGRESS_EVERY_MS = 10
 JOLT_HZ = 6.0
@@ -42,6 +44,17 @@ class WorldParams:
     seed: int = 0
     roi_top: int = 120
     """Row (at the working size) where the pipeline measures the position: the truth is given there."""
+    world: str = DEFAULT_WORLD
+    """The world (floor, tape, lights, room): a built-in name (``worldfile.names()``) or a .toml path."""
+    world_seed: int | None = None
+    """The world's variations (None: the world file's own seed)."""
+    world_from_track: bool = True
+    """A track's own ``world`` key wins over ``world`` (``lanepilot sim --world`` sets this False)."""
+
+    def world_for(self, track: Track) -> WorldSpec:
+        """The world a run of ``track`` is drawn in, with its seed."""
+        name = track.world if self.world_from_track and track.world else self.world
+        return with_seed(load(name), self.world_seed)
 
 
 @dataclass
@@ -77,10 +90,11 @@ class World:
         self.params = params
         self.firmware = firmware
         self.line = Centreline(track)
-        self.texture = FloorTexture(track, self.line)
+        self.scenery = params.world_for(track)
+        self.texture = FloorTexture(track, self.line, self.scenery)
         self.camera = Intrinsics.pi_camera_v1()
         self.working = Intrinsics.pi_camera_v1(*WORKING_SIZE)
-        self.renderer = Renderer(self.texture, self.camera, params.look, params.seed)
+        self.renderer = Renderer(self.texture, self.camera, params.look, params.seed, self.scenery)
         psi = math.radians(track.start_heading_deg)
         self.vehicle = Vehicle(params.vehicle, track.start_x, track.start_y, psi, params.seed)
         self.t_ms = 0
