@@ -58,6 +58,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     what.add_argument("--all", action="store_true",
                       help="every built-in track in full (their own laps; with --laps N, N of each loop), then a table")
     what.add_argument("--list", action="store_true", help="list the built-in tracks and exit")
+    what.add_argument("--world", metavar="NAME|FILE",
+                      help="the world the track is drawn in: a built-in world or a .toml world file (default: the "
+                           "track's own world key, else studio; --list-worlds)")
+    what.add_argument("--world-seed", type=int, metavar="N", help="the world's variations (default: its file's seed)")
+    what.add_argument("--list-worlds", action="store_true", help="list the built-in worlds and exit")
     laps = what.add_mutually_exclusive_group()
     laps.add_argument("--laps", type=int, metavar="N",
                       help=f"laps of a loop (default {DEFAULT_LAPS}; an open track is driven start to end)")
@@ -133,6 +138,9 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
         params.vehicle,
         **{k: v for k, v in (("mismatch", args.mismatch), ("noise", args.motor_noise)) if v is not None})
     world = dataclasses.replace(params, mount=mount, vehicle=vehicle, seed=args.seed)
+    if args.world is not None or args.world_seed is not None:
+        world = dataclasses.replace(world, world=args.world or world.world, world_from_track=args.world is None,
+                                    world_seed=args.world_seed)
     try:
         return SimOptions(fps=args.fps, clock=args.clock, latency_frames=args.latency_frames, no_steer=args.no_steer,
                           laps=laps_of(args), world=world, pid=args.pid, decision_timeout_s=args.decision_timeout,
@@ -142,8 +150,18 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    from lanepilot.sim import worldfile
     from lanepilot.sim.trackfile import TrackError, builtin_tracks, load_track
 
+    try:
+        if args.list_worlds:
+            for name in worldfile.names():
+                log.info("%-8s %s", name, worldfile.load(name).title)
+            return 0
+        if args.world is not None:
+            worldfile.load(args.world)
+    except worldfile.WorldError as error:
+        raise ConfigError(str(error)) from None
     try:
         if args.list:
             for track in builtin_tracks():
