@@ -35,7 +35,7 @@ FRAMES = 8
 def dataset(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object]]:
     out = tmp_path_factory.mktemp("simlabels") / "set"
     specs = simlabels.plan(FRAMES, world_names()[:1], camera_names()[:1], [0, 1])
-    summary = simlabels.generate(out, specs, [load_track(n) for n in TRACKS])
+    summary = simlabels.generate(out, specs, [load_track(n) for n in TRACKS], cluster=2)
     return out, summary
 
 
@@ -76,7 +76,9 @@ def test_a_data_set_is_source_folders_with_their_camera_profile(dataset: tuple[P
         assert image is not None and image.shape == (240, 320, 3), "the working size, as capture gets it"
         assert [r.y for r in frame.rows] == [216, 180]
     records = [json.loads(line) for line in (folders[0] / "ego_lanes.jsonl").read_text().splitlines()]
-    assert [r["track"] for r in records] == ["oval", "hairpins", "oval", "hairpins"]
+    assert [r["track"] for r in records] == ["oval", "oval", "hairpins", "hairpins"], "clusters of 2, track by track"
+    for a, b in (records[:2], records[2:]):
+        assert abs(a["pose"]["s_m"] - b["pose"]["s_m"]) <= simlabels.CLUSTER_SPAN_M + 0.01
     for r in records:
         assert abs(r["pose"]["lateral_m"]) <= simlabels.LATERAL_M + 1e-3
         assert abs(r["pose"]["heading_deg"]) <= simlabels.HEADING_DEG + 0.6
@@ -88,7 +90,7 @@ def test_the_same_plan_writes_the_same_frames_and_labels(dataset: tuple[Path, di
     out, _ = dataset
     again = tmp_path / "again"
     specs = simlabels.plan(FRAMES, world_names()[:1], camera_names()[:1], [0, 1])
-    simlabels.generate(again, specs, [load_track(n) for n in TRACKS])
+    simlabels.generate(again, specs, [load_track(n) for n in TRACKS], cluster=2)
     assert _digest(again) == _digest(out)
 
 

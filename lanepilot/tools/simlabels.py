@@ -4,7 +4,8 @@ The car is placed at seeded poses along every built-in track, off the lane centr
 real car is while it drives (uniform within +-8 cm and +-10 degrees by default), in every world and
 with every camera model, for several seeds; each frame is saved at the working size with its label
 from the world's geometry (``lanepilot.sim.labels``). Because no detector drives the car, the poses
-(and so the data set) do not change when the detector does.
+(and so the data set) do not change when the detector does. Poses come in clusters of 8 within 2 m
+of track, each with its own offset and heading, since drawing the floor is most of a frame's cost.
 
 Split, fixed before any tuning: a (world, camera, seed) set with an **even seed is for tuning**, an
 odd seed for reporting. The sets go to ``OUT/1-tune/`` and ``OUT/2-report/``; each is a folder
@@ -42,6 +43,10 @@ log = logging.getLogger("simlabels")
 DEFAULT_SEEDS = (0, 1, 2, 3)
 LATERAL_M = 0.08
 HEADING_DEG = 10.0
+CLUSTER = 8
+CLUSTER_SPAN_M = 2.0
+"""Poses come in clusters of CLUSTER within CLUSTER_SPAN_M along the track, each its own offset and
+heading: the floor a frame sees is drawn once for its cluster (drawing it is most of a frame's cost)."""
 SPLIT_DIRS = {"tune": "1-tune", "report": "2-report"}
 PROGRESS_S = 3.0
 
@@ -69,7 +74,7 @@ def pose_rng(spec: SetSpec) -> Any:
 
 
 def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, heading_deg: float,
-              rows: tuple[float, ...], progress: Any) -> dict[str, Any]:
+              rows: tuple[float, ...], progress: Any, cluster: int = CLUSTER) -> dict[str, Any]:
     """Render and label one (world, camera, seed) set; returns its counts."""
     from lanepilot.sim.labels import place
     from lanepilot.sim.world import World
@@ -79,16 +84,20 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
     info = SetInfo(name=source_name(spec.world, spec.camera), profile=camera_profile(spec.camera),
                    world=spec.world, camera=spec.camera, seed=spec.seed, split=split_of(spec.seed), mode="poses",
                    tracks=tuple(t.name for t in tracks), rows=rows,
-                   details={"lateral_m": [-lateral_m, lateral_m], "heading_deg": [-heading_deg, heading_deg]})
+                   details={"lateral_m": [-lateral_m, lateral_m], "heading_deg": [-heading_deg, heading_deg],
+                            "cluster": cluster, "cluster_span_m": CLUSTER_SPAN_M})
     params = world_params(spec.world, spec.camera, spec.seed)
     rng = pose_rng(spec)
     worlds: dict[str, World] = {}
     visible = 0
     with SetWriter(out / spec.folder, info) as writer:
+        base = 0.0
         for j in range(spec.frames):
-            track = tracks[j % len(tracks)]
+            track = tracks[(j // cluster) % len(tracks)]
+            if j % cluster == 0:
+                base = float(rng.uniform(0.0, max(0.0, track.lap_length_m - CLUSTER_SPAN_M)))
             world = worlds.get(track.name) or worlds.setdefault(track.name, World(track, params, None))
-            s = float(rng.uniform(0.0, track.lap_length_m))
+            s = base + float(rng.uniform(0.0, CLUSTER_SPAN_M))
             lateral = float(rng.uniform(-lateral_m, lateral_m))
             heading = float(rng.uniform(-heading_deg, heading_deg))
             pose = place(world, s, lateral, heading)
@@ -132,13 +141,14 @@ def plan(frames: int, worlds: list[str], cameras: list[str], seeds: list[int]) -
 
 
 def generate(out: Path, specs: list[SetSpec], tracks: list[Any], *, lateral_m: float = LATERAL_M,
-             heading_deg: float = HEADING_DEG, rows: tuple[float, ...] | None = None) -> dict[str, Any]:
+             heading_deg: float = HEADING_DEG, rows: tuple[float, ...] | None = None,
+             cluster: int = CLUSTER) -> dict[str, Any]:
     """Write every set below ``out`` and ``out/dataset.toml``; returns the summary."""
     from lanepilot.sim.labels import ROW_FRACTIONS
 
     rows = rows or ROW_FRACTIONS
     progress = Progress(sum(s.frames for s in specs))
-    sets = [write_set(out, spec, tracks, lateral_m, heading_deg, rows, progress) for spec in specs]
+    sets = [write_set(out, spec, tracks, lateral_m, heading_deg, rows, progress, cluster) for spec in specs]
     wall = time.monotonic() - progress.start
     summary = {"frames": sum(s["frames"] for s in sets), "bytes": sum(s["bytes"] for s in sets),
                "wall_s": round(wall, 1), "frames_per_s": round(progress.rate, 2),
