@@ -167,15 +167,17 @@ def test_the_grid_has_6_fps_full_with_and_without_latency_and_30_fps_laps_of_loo
     assert Case("a", "hairpins", 6.0, latency_frames=2) in cases
     assert Case("b", "oval", 30.0, laps=1) in cases and Case("b", "hairpins", 30.0, laps=1) not in cases
     assert all(c.clock == "lockstep" for c in cases)
-    quick = grid_cases(["a"], ["oval", "hairpins"], quick=True, is_loop=loops.__getitem__)
-    assert quick == [Case("a", "oval", 6.0, laps=1), Case("a", "oval", 6.0, latency_frames=2, laps=1)]
+    quick = grid_cases(["a", "b"], ["oval", "hairpins"], quick=True, is_loop=loops.__getitem__)
+    assert quick == [Case("a", "oval", 6.0, laps=1), Case("a", "oval", 6.0, latency_frames=2, laps=1),
+                     Case("b", "oval", 6.0, laps=1)]
 
 
 def test_realtime_cases_take_the_grand_tour_at_6_and_30_fps() -> None:
     cases = realtime_cases(["default"], ["oval", "grand-tour"], quick=False)
     assert [(c.track, c.fps, c.clock) for c in cases] == [("grand-tour", 6.0, "realtime"),
                                                           ("grand-tour", 30.0, "realtime")]
-    assert realtime_cases(["default"], ["ci-short"], quick=True)[0].track == "ci-short"
+    assert realtime_cases(["a", "b"], ["ci-short", "grand-tour"], quick=True) == [
+        Case("a", "ci-short", 6.0, clock="realtime", laps=1)]
 
 
 # ---- the command -------------------------------------------------------------------------------------

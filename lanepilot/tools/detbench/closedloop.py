@@ -87,9 +87,10 @@ def grid_cases(worlds: Sequence[str], tracks: Sequence[str], quick: bool,
                is_loop: Callable[[str], bool] = _closed) -> list[Case]:
     """The lockstep grid: 6 fps in full, 6 fps with 2 frames' latency, 30 fps one lap of each loop.
 
-    Quick: one lap of the first track at 6 fps, with and without the latency."""
+    Quick: one lap of the first track at 6 fps in every world, and with the latency in the first."""
     if quick:
-        return [Case(w, tracks[0], 6.0, laps=1, latency_frames=lat) for w in worlds for lat in (0, 2)]
+        first = [Case(worlds[0], tracks[0], 6.0, laps=1), Case(worlds[0], tracks[0], 6.0, latency_frames=2, laps=1)]
+        return first + [Case(w, tracks[0], 6.0, laps=1) for w in worlds[1:]]
     cases = []
     for world in worlds:
         for track in tracks:
@@ -99,15 +100,13 @@ def grid_cases(worlds: Sequence[str], tracks: Sequence[str], quick: bool,
 
 
 def realtime_cases(worlds: Sequence[str], tracks: Sequence[str], quick: bool) -> list[Case]:
-    """Each world's hardest track at 6 and 30 fps on the wall clock; quick: one lap at 6 fps."""
-    cases = []
-    for world in worlds:
-        track = hardest_track(world, tracks)
-        if quick:
-            cases.append(Case(world, track, 6.0, clock="realtime", laps=1))
-        else:
-            cases += [Case(world, track, fps, clock="realtime") for fps in (6.0, 30.0)]
-    return cases
+    """Each world's hardest track at 6 and 30 fps on the wall clock.
+
+    Quick: one lap of the first track at 6 fps in the first world (a real-time run lasts as long as it drives)."""
+    if quick:
+        return [Case(worlds[0], tracks[0], 6.0, clock="realtime", laps=1)]
+    return [Case(world, hardest_track(world, tracks), fps, clock="realtime") for world in worlds
+            for fps in (6.0, 30.0)]
 
 
 def stale_stops(records: Sequence[dict[str, Any]], window: int = PIPELINE_STOP_WINDOW) -> int:
@@ -279,7 +278,8 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResu
                         "'+2 frames': commands reach the firmware two frames late. Both lanes measured: frames "
                         "whose tracking had both sides `measured` (summary.json `both_lanes_measured_frames`).")
     if settings.quick:
-        result.notes.append("Quick: one lap of the first track at 6 fps, with and without the latency.")
+        result.notes.append("Quick: one lap of the first track at 6 fps in every world, and with the latency in the "
+                            "first world.")
     return result
 
 
@@ -303,7 +303,7 @@ def run_realtime(settings: Settings, estimate: Callable[[Case], float]) -> Bench
         + ". Stale stops: motors-off stretches in the frame records that no tracking stop or watchdog trip "
           "explains. Frames dropped: frames whose decision never came.")
     if settings.quick:
-        result.notes.append("Quick: one lap of the hardest track at 6 fps only.")
+        result.notes.append("Quick: one lap of the first track at 6 fps, in the first world only.")
     return result
 
 

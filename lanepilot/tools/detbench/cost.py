@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 SIZE = (320, 240)
 MAX_RATIO = 3.0
-RUNS, QUICK_RUNS = 5, 2
+RUNS, QUICK_RUNS = 9, 2
 QUICK_FRAMES = 30
 SYNTHETIC_FRAMES = 112
 COLUMNS = ("pipeline", "preset", "camera", "preprocess+hough ms [runs]", "+tracking ms [runs]", "vs paper")
