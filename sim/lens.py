@@ -64,7 +64,7 @@ class Lens:
         if width > MAX_RENDER_SCALE * k.width or height > MAX_RENDER_SCALE * k.height:
             raise ValueError(f"k1 = {k.k1}, k2 = {k.k2}: the pinhole render would be {width}x{height}, too wide "
                              f"for a frame of {k.width}x{k.height} (a lens near 180 degrees)")
-        self._render = replace(k, f=f_r, cx=margin_px - 0.5 - x0, cy=margin_px - 0.5 - y0, width=width,
+        self._render = replace(k, f=f_r, cx=float(margin_px - 0.5 - x0), cy=float(margin_px - 0.5 - y0), width=width,
                                height=height, k1=0.0, k2=0.0)
         uu, vv = np.meshgrid(np.arange(k.width, dtype=np.float64), np.arange(k.height, dtype=np.float64))
         pts = np.stack([(uu - k.cx) / k.f, (vv - k.cy) / k.f], axis=-1).reshape(-1, 2)

@@ -6,7 +6,9 @@ frame. In the order a camera does it:
 
 1. vignetting (the lens's fall-off towards the corners) and optical blur;
 2. motion blur during the exposure: vertical from the pitch rate (bumps), horizontal from the yaw rate
-   (turning), as long as the rate times the focal length times the exposure time;
+   (turning), as long as the rate times the focal length times the exposure time. A box filter: when
+   both rates smear, the box is their rectangle rather than its diagonal (a line kernel costs 10-20 ms
+   a frame; one rate dominates in practice: bumps pitch, turns yaw);
 3. auto exposure and auto white balance: the gains applied to this frame were set from the frames
    before it. Each frame is metered (its mean brightness, and its grey-world colour: the per-channel
    means), and the gains follow the metered targets with a first-order lag (``ae_time_s``,
@@ -150,13 +152,9 @@ class Sensor:
             out = cv2.GaussianBlur(out, (0, 0), p.blur_sigma_px)
         dv = blur_length_px(motion.pitch_rate_dps, self.focal_px, p.exposure_time_s)
         du = blur_length_px(motion.yaw_rate_dps, self.focal_px, p.exposure_time_s)
-        nv, nu = int(round(abs(dv))), int(round(abs(du)))
-        if nv >= 2 and nu >= 2:
-            out = cv2.filter2D(out, -1, _line_kernel(du, dv))
-        elif nv >= 2:
-            out = cv2.blur(out, (1, nv))
-        elif nu >= 2:
-            out = cv2.blur(out, (nu, 1))
+        nu, nv = int(round(abs(du))), int(round(abs(dv)))
+        if nu >= 2 or nv >= 2:
+            out = cv2.blur(out, (max(nu, 1), max(nv, 1)))
         return out
 
     def _advance(self, state: SensorState, t_s: float, means: tuple[float, ...]) -> SensorState:
@@ -192,12 +190,3 @@ class Sensor:
         noise = cv2.multiply(cv2.LUT(image, table), unit, scale=1.0 / (SIGMA_SCALE * UNIT_SCALE), dtype=cv2.CV_16S)
         return cv2.add(image, noise, dtype=cv2.CV_8U)
 
-
-def _line_kernel(du: float, dv: float) -> np.ndarray:
-    """A normalised kernel: a line du across and dv down (a diagonal smear; signs give its direction)."""
-    size = int(math.ceil(max(abs(du), abs(dv)))) | 1
-    kernel = np.zeros((size, size), dtype=np.float32)
-    c = size // 2
-    cv2.line(kernel, (int(round(c - du / 2)), int(round(c - dv / 2))), (int(round(c + du / 2)),
-                                                                       int(round(c + dv / 2))), 1.0, 1, cv2.LINE_AA)
-    return kernel / kernel.sum()

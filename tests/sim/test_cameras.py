@@ -139,7 +139,7 @@ def _dot_floor(spacing: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return texture, to_world, dots
 
 
-@pytest.mark.parametrize("render_scale", [1.0, 0.75])
+@pytest.mark.parametrize("render_scale", [1.0, 0.6])
 def test_remap_puts_rendered_points_where_project_says(render_scale: float) -> None:
     """Dots drawn by the pinhole homography and remapped through the lens land at their projections."""
     k = WIDE.intrinsics
@@ -294,7 +294,7 @@ def test_jpeg_changes_the_frame_within_a_psnr_bound() -> None:
     np.testing.assert_array_equal(bare, scene)
 
 
-@pytest.mark.parametrize(("pitch", "yaw"), [(120.0, 0.0), (0.0, 120.0)])
+@pytest.mark.parametrize(("pitch", "yaw"), [(120.0, 0.0), (0.0, 120.0), (-120.0, 60.0)])
 def test_motion_blur_smears_along_the_rotation(pitch: float, yaw: float) -> None:
     """A point smears vertically when the camera pitches (bumps) and horizontally when it turns."""
     params = SensorParams(**{**BARE.__dict__, "exposure_time_s": 1 / 30})
@@ -303,10 +303,10 @@ def test_motion_blur_smears_along_the_rotation(pitch: float, yaw: float) -> None
     dot[60, 80] = 255
     out = sensor.optics(dot, FrameMotion(pitch, yaw))[..., 1]
     ys, xs = np.nonzero(out)
-    length = blur_length_px(120.0, 250.0, 1 / 30)
-    assert length == pytest.approx(17.45, abs=0.01)
-    along, across = (np.ptp(ys), np.ptp(xs)) if pitch else (np.ptp(xs), np.ptp(ys))
-    assert along + 1 == round(length) and across == 0
+    assert blur_length_px(120.0, 250.0, 1 / 30) == pytest.approx(17.45, abs=0.01)
+    for rate, spread in ((pitch, np.ptp(ys)), (yaw, np.ptp(xs))):
+        length = round(abs(blur_length_px(rate, 250.0, 1 / 30)))
+        assert spread == (length - 1 if length >= 2 else 0), (rate, spread)
 
 
 def test_the_sensor_takes_colour_frames_only() -> None:
