@@ -221,7 +221,7 @@ def test_quick_real_and_sequence_benches_write_tables_and_the_exit_code_follows_
     assert {row["cells"][1] for row in real["rows"]} >= {"all", "tune", "report"}
     for row in real["rows"]:
         if row["cells"][0] == "tape":
-            assert row["target"] == "every lane >= 95%"
+            assert row["target"] == ("every lane >= 95%" if row["cells"][1] == "all" else "-"), row
     sequence = results["benches"]["sequence"]["rows"]
     assert [r["cells"][0].split()[0] for r in sequence] == ["tracked", "detected"]
     assert int(sequence[0]["cells"][1]) > int(sequence[0]["cells"][2]) > 0, "every frame run, a quarter scored"

@@ -208,7 +208,7 @@ def run_cases(cases: Sequence[Case], settings: Settings, folder: str, estimate: 
     """Run the cases one at a time (``--jobs 1``, in this process) or in a pool of processes."""
     out = settings.out / folder
     total = sum(estimate(c) for c in cases)
-    log.info("%s: %d runs, about %.0f min", folder, len(cases), total / 60)
+    log.info("%s: %d runs, about %.0f s", folder, len(cases), total)
 
     def target(case: Case) -> Path:
         return out / case.world / f"{Path(case.track).stem}-{case.slug}"
@@ -222,7 +222,8 @@ def run_cases(cases: Sequence[Case], settings: Settings, folder: str, estimate: 
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    with ProcessPoolExecutor(settings.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(settings.jobs, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_worker_logging) as pool:
         futures = {pool.submit(run_case, c, settings.preset, settings.camera, settings.overrides, target(c)): c
                    for c in cases}
         for i, future in enumerate(futures, 1):
@@ -233,6 +234,13 @@ def run_cases(cases: Sequence[Case], settings: Settings, folder: str, estimate: 
                 summary = _failed(case, error)
             log.info("%s [%d/%d] %s %s %s done", folder, i, len(cases), case.world, case.track, case.label)
             on_done(case, summary)
+
+
+def _worker_logging() -> None:
+    """A pool process logs its runs' progress like this one (it starts with no handlers)."""
+    from lanepilot.base.lifecycle import setup_logging
+
+    setup_logging("lanepilot")
 
 
 def _safe_run(case: Case, settings: Settings, out_dir: Path) -> dict[str, Any]:

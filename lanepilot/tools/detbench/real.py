@@ -63,14 +63,15 @@ def check_for(source: str, summary: SourceSummary) -> tuple[Check, ...]:
     return (at_least(RATE_NAMES[which], value, floor, "%"),)
 
 
-def real_rows(source: str, half: str, camera: str, summary: SourceSummary) -> Row:
+def real_rows(source: str, half: str, camera: str, summary: SourceSummary, judged: bool = True) -> Row:
+    """A source's row; ``judged`` False shows the figures without the target (the halves)."""
     s = summary
     return Row(
         cells=(source, half, camera, str(s.frames), rate_text(s.both.k, s.both.n, s.both.low, s.both.high),
                rate_text(s.all_found.k, s.all_found.n, s.all_found.low, s.all_found.high),
                "-" if s.error_p90 is None else f"{s.error_p90:.2f}",
                "-" if s.ms_per_frame is None else f"{s.ms_per_frame:.1f}"),
-        checks=check_for(source, s),
+        checks=check_for(source, s) if judged else (),
         data={"summary": s.as_dict()},
     )
 
@@ -108,7 +109,7 @@ def run_real(settings: Settings) -> BenchResult:
         result.add(real_rows(run.source, "all", run.camera, run.summary))
         for half, keys in halves:
             chosen = [r for r in run.frames if r.label.key in keys]
-            result.add(real_rows(run.source, half, run.camera, _summary(run.source, chosen)))
+            result.add(real_rows(run.source, half, run.camera, _summary(run.source, chosen), judged=False))
     profiles = ", ".join(f"{source}: {camera}" for source, camera in cameras.items())
     result.notes.append(
         f"Preset {settings.preset_name}; each source at its own camera profile ({profiles}); "
@@ -116,7 +117,8 @@ def run_real(settings: Settings) -> BenchResult:
         "every labelled tape (tape); the rate itself, not its interval's bound.")
     if halves:
         result.notes.append("Halves: eval's split (`lanepilot eval --split tune|report`), each source's frames "
-                            "in path order, first half tuning, second reporting.")
+                            "in path order, first half tuning, second reporting; shown, not judged (the target "
+                            "is on every dev frame, as before).")
     else:
         result.notes.append("Eval has no tuning/reporting split yet: every frame in one row per source.")
     if settings.quick:
