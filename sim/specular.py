@@ -95,7 +95,7 @@ class Highlights:
         uv, depth = view.project(np.column_stack([bulbs, np.full(len(bulbs), -spec.height_m)]))
         f = self.k.f / SCALE
         h, w = layer.shape[:2]
-        uv = uv / SCALE
+        uv = _coarse(uv)
         seen = (depth > NEAR_DEPTH_M) & (uv[:, 0] > -20) & (uv[:, 0] < w + 20) & (uv[:, 1] > -20) & (uv[:, 1] < h + 20)
         for (u, v), d in zip(uv[seen], depth[seen], strict=True):
             radius = max(0.7, f * spec.size_m / d / math.sqrt(spec.bulbs))
@@ -125,7 +125,7 @@ class Highlights:
         b = np.where((db < NEAR_DEPTH_M)[:, None], b + u * (a - b), b)
         uv, depth = view.project(np.concatenate([a, b]))
         n = len(a)
-        ua, ub = uv[:n] / SCALE, uv[n:] / SCALE
+        ua, ub = _coarse(uv[:n]), _coarse(uv[n:])
         h, w = layer.shape[:2]
         inside = ~(((ua[:, 0] < -20) & (ub[:, 0] < -20)) | ((ua[:, 0] > w + 20) & (ub[:, 0] > w + 20))
                    | ((ua[:, 1] > h + 20) & (ub[:, 1] > h + 20)))
@@ -147,3 +147,8 @@ class Highlights:
         turn = 2 * math.pi * float(hash_nodes(np.array([int(cx * 100)]), np.array([int(cy * 100)]), self.seed)[0])
         angles = turn + 2 * math.pi * np.arange(spec.bulbs) / spec.bulbs
         return np.column_stack([cx + spec.size_m * np.cos(angles), cy + spec.size_m * np.sin(angles)])
+
+
+def _coarse(uv: np.ndarray) -> np.ndarray:
+    """Frame pixels to the layer's (pixel centres kept: the layer is scaled up with a linear resize)."""
+    return (uv + 0.5) / SCALE - 0.5
