@@ -355,6 +355,9 @@ class ViewFrame(Message):
             raise DecodeError(f"ViewFrame: camera_bytes {self.camera_bytes} of {len(self.jpeg)}")
 
 
+EARLIER_LAYOUTS: dict[tuple[int, int], MessageSpec] = {(3, 1): _LanesV1.SPEC}
+"""(type id, version) -> the layout of an earlier version a type still decodes, for reading recordings."""
+
 MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats, Telemetry,
                                             ViewFrame)
 

@@ -26,7 +26,7 @@ from typing import Any
 from mcap.reader import make_reader
 
 from lanepilot.base.codec import HEADER_SIZE, Message, MessageSpec
-from lanepilot.base.messages import MESSAGE_TYPES
+from lanepilot.base.messages import EARLIER_LAYOUTS, MESSAGE_TYPES
 from lanepilot.bus.topics import KEY_ROOT, TOPICS, Topic
 
 MESSAGE_ENCODING = "ros1"
@@ -94,9 +94,11 @@ def to_record(spec: MessageSpec, wire: bytes) -> bytes:
 
 
 def from_record(spec: MessageSpec, data: bytes) -> bytes:
-    """ROS 1 bytes -> the bus bytes they were recorded from."""
+    """ROS 1 bytes -> the bus bytes they were recorded from (in the layout of the version recorded)."""
     if spec.blob is None:
         return data
+    if len(data) > 3 and data[3] != spec.version:
+        spec = EARLIER_LAYOUTS.get((spec.type_id, data[3]), spec)
     fixed = fixed_size(spec)
     return data[:fixed] + data[fixed + _LENGTH.size:]
 

@@ -29,7 +29,7 @@ class TrackingParams:
     lane_width_alpha: float = 0.2  # ours: weight of the newest width in the recent lane width (EMA)
     position_measurement_std_px: float = 4.0  # ours: position filter's measurement noise
     position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
-    bow_process_std_px: float = 2.0  # ours: how much a curved lane's bow may change a frame (random walk)
+    bow_process_std_px: float = 8.0  # ours: how much a curved lane's bow may change a frame (random walk)
 
     def __post_init__(self) -> None:
         if self.smoothing not in SMOOTHINGS:

@@ -39,6 +39,9 @@ log = logging.getLogger(__name__)
 # The camera profile of each known source; anything else runs with the paper's.
 CAMERA_FOR_SOURCE = {"tusimple": "tusimple", "culane": "culane", "tape": "tape", "held-out-dashcam": "dashcam"}
 TRACKED_SUFFIX = "+tracking"
+SEQUENCE_SUFFIX = "+sequence"
+SEQUENCE_FOLDER = "sequence"
+"""Where a video's consecutive frames lie, beside its labelled frames' folder (the DeepPiCar data)."""
 SPLITS = ("all", "tune", "report")
 """``--split``: every frame, the tuning half, or the reporting half (``split_frames``)."""
 
@@ -215,7 +218,73 @@ def run_sources(
         if tracked:
             name = source + TRACKED_SUFFIX
             runs.append(SourceRun(name, camera, tracked, _summary(name, tracked)))
+        if track:
+            consecutive = _run_consecutive(labels, config, camera, tolerance)
+            if consecutive:
+                name = source + SEQUENCE_SUFFIX
+                runs.append(SourceRun(name, camera, consecutive, _summary(name, consecutive)))
     return runs
+
+
+def _frame_index(path: Path) -> int | None:
+    """The frame index of a ``<video>_<index>_...`` name, None for any other name."""
+    parts = path.stem.split("_")
+    return int(parts[1]) if len(parts) >= 2 and parts[1].isdigit() else None
+
+
+def consecutive_frames(labels: Sequence[FrameLabel]) -> list[tuple[Path, FrameLabel | None]]:
+    """A labelled sequence's every frame, in order, from its ``sequence/`` folder, with its label if any.
+
+    The labelled frames of a video may be a sample of it (every fourth, for DeepPiCar); when the data
+    also holds the consecutive frames (a ``sequence`` folder beside the labelled frames' folder, the
+    frames named as the labelled ones are), tracking runs over every one of them, as on the car, and
+    is scored at the labelled ones. Only frames from the first to the last labelled index are run, so
+    a split's half stays its own.
+    """
+    by_sequence: dict[str, list[FrameLabel]] = {}
+    for label in labels:
+        if label.sequence and _frame_index(label.image) is not None:
+            by_sequence.setdefault(label.sequence, []).append(label)
+    out: list[tuple[Path, FrameLabel | None]] = []
+    for group in by_sequence.values():
+        folder = group[0].image.parent.parent / SEQUENCE_FOLDER
+        video = group[0].image.stem.split("_")[0]
+        if not folder.is_dir():
+            continue
+        named = {label.image.name: label for label in group}
+        indices = [_frame_index(label.image) or 0 for label in group]
+        first, last = min(indices), max(indices)
+        indexed = [(_frame_index(p), p) for p in folder.glob(f"{video}_*") if p.suffix.lower() in (".png", ".jpg")]
+        frames = [p for i, p in sorted((i, p) for i, p in indexed if i is not None and first <= i <= last)]
+        if not any(p.name in named for p in frames):
+            continue
+        out.extend((p, named.get(p.name)) for p in frames)
+    return out
+
+
+def _run_consecutive(
+    labels: Sequence[FrameLabel], config: AppConfig, camera: str, tolerance: float
+) -> list[FrameResult]:
+    """Track over a sequence's consecutive frames and score the labelled ones (``<source>+sequence``)."""
+    frames = consecutive_frames(labels)
+    if not frames:
+        return []
+    detector = Detector(config)
+    tracker = _new_tracker(config, detector)
+    log.info("%s: tracking over %d consecutive frames", labels[0].source, len(frames))
+    results = []
+    for path, label in frames:
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            log.warning("%s: unreadable image, skipped", path)
+            continue
+        detection = detector(image)
+        if label is None:
+            tracker.update(detection.left, detection.right)
+            continue
+        tp = _tracked(label, detection, tracker)
+        results.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
+    return results
 
 
 def _summary(source: str, results: Sequence[FrameResult]) -> SourceSummary:
