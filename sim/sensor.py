@@ -134,7 +134,8 @@ class Sensor:
         state = self._advance(state, t_s, means)
         gains = tuple(state.gain * w for w in state.wb)
         if any(g != 1.0 for g in gains):
-            out = cv2.multiply(out, (*gains, 0.0))
+            table = np.stack([self._levels * g for g in gains], axis=-1)
+            out = cv2.LUT(out, np.clip(np.round(table), 0, 255).astype(np.uint8).reshape(1, 256, 3))
         if self._noise is not None:
             out = self._add_noise(out, self._noise, gains, index)
         if p.jpeg_quality > 0:
