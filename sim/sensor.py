@@ -19,7 +19,8 @@ frame. In the order a camera does it:
    frame index and seed;
 5. JPEG compression at ``jpeg_quality`` (``cv2.imencode``, then decoded).
 
-About 3-5 ms a frame at 640x480 with every effect on, on one core (see sim/README.md).
+About 4 ms a frame at 640x480 for pi-v1's effects and 6-8 ms for wide-low's (JPEG alone is 2.5-3),
+on one core of a loaded machine (sim/README.md, "Camera models").
 """
 
 from __future__ import annotations
