@@ -15,6 +15,14 @@ do not hide the lines that would correct them; the lanes are extrapolated up to 
 The overlay PNG shows the suggested ROI (yellow), both bands as wedges at the lanes' feet (red left,
 green right), and the segments coloured by side. ``--write-profile`` saves the result as a camera profile (``--camera
 FILE.toml``); ``--config FILE --save`` writes it into a config file instead.
+
+On frames of a straight stretch (a short video or an image folder: ``--samples`` of them) it also
+measures the camera itself (``camerafit``): the horizon from the two lines' vanishing point, the lane's
+width and the tape's width at the bottom row. The profile then holds everything the lane-pair search
+needs to know about the camera (``horizon_fraction``, ``lane_width_range``, ``line_max_width_px``, the
+ROI), so a new car needs no hand-tuning. ``--car`` says the camera is a small car's over a taped
+track with tight turns: the bands are widened to follow the tape through them, the vanishing point
+may lie beside the frame and the two lines need not share one, and lanes may bend (``curve_max_bow``).
 """
 
 from __future__ import annotations
@@ -32,6 +40,7 @@ import cv2
 import numpy as np
 
 from lanepilot.base.config import AppConfig, ConfigError
+from lanepilot.tools.camerafit import CameraFit, fit_camera
 
 log = logging.getLogger("calibrate")
 
@@ -41,6 +50,20 @@ LOW_Q, HIGH_Q = 0.10, 0.90
 MIN_SEGMENTS = 3
 ROI_BELOW_VP = 0.04
 """The suggested ROI starts this fraction of the height below the vanishing point."""
+ROI_LANE_SHARE = 0.4
+"""With a measured horizon, the ROI starts where the lane is this share of its width at the bottom row
+(the paper's half-frame ROI, for its camera's horizon near row 40 of 240)."""
+LANE_WIDTH_SLACK = 0.2
+"""The lane-width range: the measured width at the bottom row, this share either way (the car turned)."""
+TAPE_SLACK = 1.1
+"""The widest run the feature maps keep: the tape's width at the bottom row, and this much more."""
+CAR_MARGIN_DEG = 30.0
+"""``--car``: the bands reach this far beyond a straight's angles, clipped to 15..85 degrees (turns)."""
+CAR_VP_REACH = 1.0
+"""``--car``: vanishing points searched this far (of the width) either side of the straight's."""
+ROAD_VP_REACH = 0.15
+CAR_MAX_BOW = 0.2
+ROAD_MAX_BOW = 0.03
 
 
 @dataclass(frozen=True)
@@ -52,16 +75,55 @@ class Suggestion:
     n_left: int
     n_right: int
     notes: tuple[str, ...]
+    fit: CameraFit | None = None
+    car: bool = False
 
     def profile(self, config: AppConfig) -> dict[str, dict[str, Any]]:
-        """The camera-profile overlay: working size, ROI and bands."""
-        return {
+        """The camera-profile overlay: working size, ROI and bands, and what the camera fit measured."""
+        profile: dict[str, dict[str, Any]] = {
             "capture": {"width": config.capture.width, "height": config.capture.height},
             "preprocess": {"roi_top_fraction": self.roi_top_fraction,
                            "roi_top_width_fraction": config.preprocess.roi_top_width_fraction,
                            "roi_bottom_width_fraction": config.preprocess.roi_bottom_width_fraction},
             "hough": {"left_band_deg": list(self.left_band_deg), "right_band_deg": list(self.right_band_deg)},
         }
+        fit = self.fit
+        if fit is None:
+            return profile
+        width = fit.width
+        lane = fit.lane_width_px / width
+        profile["preprocess"]["features"] = config.preprocess.features
+        if fit.tape_width_px is not None:
+            profile["preprocess"]["line_max_width_px"] = max(
+                config.preprocess.line_min_width_px, int(math.ceil(TAPE_SLACK * fit.tape_width_px)))
+        reach = CAR_VP_REACH if self.car else ROAD_VP_REACH
+        vx = fit.vanishing_x / width
+        profile["hough"].update({
+            "horizon_fraction": round(fit.horizon_row / (fit.height - 1), 3),
+            "lane_width_range": [round((1 - LANE_WIDTH_SLACK) * lane, 3), round((1 + LANE_WIDTH_SLACK) * lane, 3)],
+            "vp_range": [round(vx - reach, 2), round(vx + reach, 2)],
+            "curve_max_bow": CAR_MAX_BOW if self.car else ROAD_MAX_BOW,
+        })
+        if self.car:
+            profile["hough"]["vp_tolerance"] = 1.0
+        return profile
+
+
+def with_fit(result: Suggestion, fit: CameraFit | None, car: bool, margin: float) -> Suggestion:
+    """The suggestion with the camera's measured geometry: the ROI from the horizon, and (``car``) wide bands."""
+    if fit is None:
+        return dataclasses.replace(result, car=car, notes=result.notes + ("no frame showed both lines: the "
+                                   "horizon, lane and tape widths are not measured",))
+    bottom = fit.height - 1
+    roi = round((fit.horizon_row + ROI_LANE_SHARE * (bottom - fit.horizon_row)) / fit.height, 2)
+    left, right = result.left_band_deg, result.right_band_deg
+    if car:
+        wide = CAR_MARGIN_DEG - margin
+        left = (round(max(-85.0, left[0] - wide), 1), round(min(-15.0, left[1] + wide), 1))
+        right = (round(max(15.0, right[0] - wide), 1), round(min(85.0, right[1] + wide), 1))
+    vp = (round(fit.vanishing_x, 1), round(fit.horizon_row, 1))
+    return dataclasses.replace(result, left_band_deg=left, right_band_deg=right, roi_top_fraction=roi,
+                               vanishing_point=vp, fit=fit, car=car)
 
 
 def segment_angles(segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -135,6 +197,12 @@ def suggest(segments: np.ndarray, height: int, current: AppConfig, margin: float
 def collect_segments(config: AppConfig, source: str, frames: int) -> tuple[np.ndarray, np.ndarray]:
     """Segments from the first ``frames`` frames (the ROI's rows at full width, wide bands), and the last
     frame for the overlay."""
+    segments, images = collect(config, source, frames)
+    return segments, images[-1]
+
+
+def collect(config: AppConfig, source: str, frames: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Segments from the first ``frames`` frames (as ``collect_segments``) and those frames at the working size."""
     from lanepilot.stages.capture.source import SourceError, resize_to
     from lanepilot.stages.capture.sources import open_source
     from lanepilot.stages.hough.core import detect_lanes
@@ -148,17 +216,18 @@ def collect_segments(config: AppConfig, source: str, frames: int) -> tuple[np.nd
     except SourceError as error:
         raise ConfigError(str(error)) from None
     found: list[np.ndarray] = []
-    image = None
+    images: list[np.ndarray] = []
     with opened:
         for _ in range(frames):
             shot = opened.read()
             if shot is None:
                 break
             image = resize_to(shot.image, config.capture.width, config.capture.height)
+            images.append(image)
             found.append(np.asarray(detect_lanes(pre(image), hough).segments).reshape(-1, 4))
-    if image is None:
+    if not images:
         raise ConfigError(f"{source}: no frame to calibrate on")
-    return (np.concatenate(found) if found else np.empty((0, 4), int)), image
+    return (np.concatenate(found) if found else np.empty((0, 4), int)), images
 
 
 def _wedge(foot: tuple[float, float], band: tuple[float, float], length: float, upward_left: bool) -> np.ndarray:
@@ -202,6 +271,12 @@ def _toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
     lines = [f"# Camera profile from `lanepilot calibrate {source}`: {result.n_left} left and {result.n_right} right",
              "# segments; bands are their 10..90th angle percentiles plus a margin, the ROI starts below the",
              "# vanishing point."]
+    if result.fit is not None:
+        fit = result.fit
+        lines += [f"# Measured over {fit.frames_used} frames of a straight: horizon at row {fit.horizon_row:.1f}, "
+                  f"lane {fit.lane_width_px:.1f} px",
+                  "# and tape " + ("not seen whole" if fit.tape_width_px is None else f"{fit.tape_width_px:.1f} px")
+                  + " wide at the bottom row" + (" (--car: wide bands, curves)." if result.car else ".")]
     for section, values in result.profile(config).items():
         lines.append(f"\n[{section}]")
         lines += [f"{key} = {toml_value(value)}" for key, value in values.items()]
@@ -213,8 +288,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from lanepilot.tools.params import save
 
     config = config_from_args(args)
-    segments, image = collect_segments(config, args.image, args.samples)
+    segments, images = collect(config, args.image, args.samples)
+    image = images[-1]
     result = suggest(segments, image.shape[0], config, args.margin)
+    result = with_fit(result, fit_camera(config, images), args.car, args.margin)
     cv2.imwrite(str(args.out), overlay(image, segments, result, config))
     sys.stdout.write(
         f"{len(segments)} segments ({result.n_left} left, {result.n_right} right) on {args.image}\n"
@@ -223,6 +300,13 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         f"preprocess.roi_top_fraction = {result.roi_top_fraction}   (now {config.preprocess.roi_top_fraction})"
         f"{f'; vanishing point at {result.vanishing_point}' if result.vanishing_point else ''}\n"
         f"overlay written to {args.out}\n")
+    if result.fit is not None:
+        fit = result.fit
+        tape = "not seen whole" if fit.tape_width_px is None else f"{fit.tape_width_px:.1f} px"
+        sys.stdout.write(
+            f"camera, over {fit.frames_used} of {fit.frames} frames: horizon at row {fit.horizon_row:.1f} "
+            f"({fit.horizon_row / (fit.height - 1):.3f} of the height), lane {fit.lane_width_px:.1f} px "
+            f"({fit.lane_width_px / fit.width:.3f} of the width) and tape {tape} at the bottom row\n")
     for note in result.notes:
         sys.stdout.write(f"note: {note}\n")
     if args.write_profile is not None:
@@ -245,6 +329,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--out", type=Path, default=Path("calibration.png"), help="overlay PNG to write")
     cal.add_argument("--samples", type=int, default=10, help="frames of a video or camera to collect segments from")
     cal.add_argument("--margin", type=float, default=5.0, help="degrees added on each side of a band")
+    cal.add_argument("--car", action="store_true",
+                     help="a small car's camera over a taped track with tight turns (wide bands, curves)")
     cal.add_argument("--write-profile", type=Path, metavar="FILE.toml", help="save the result as a camera profile")
     cal.add_argument("--save", action="store_true", help="write the result into the --config file")
     cal.set_defaults(func=cmd_calibrate)

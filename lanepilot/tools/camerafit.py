@@ -1,0 +1,228 @@
+"""Measure a camera from frames of a straight stretch: horizon, lane width and tape width in pixels.
+
+What differs between cameras (where the floor's horizon lies, how wide the lane and its tape are
+where they meet the bottom row) is geometry, so it is measured rather than tuned: on a straight,
+both lines of the ego lane are straight in the image and meet at the horizon. Each frame's feature
+map (the configured features, with a line width generous enough for any tape) gives Hough segments;
+each side's line is the best-supported cluster of segments next to the frame's centre (the candidate
+search of the ``pair`` selection); the two lines' crossing is that frame's vanishing point. Medians
+over the frames make the figures steady against a frame with glare or a missed line. The tape's
+width is the run each line crosses in a row, of the colour mask (colour features) or of the pixels
+nearer the line's grey than the floor's (half the contrast), scaled to the bottom row.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from lanepilot.base.config import AppConfig
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CameraFit", "FrameLines", "fit_camera", "frame_lines"]
+
+# Generous settings for finding the lines before anything is known about the camera.
+_WIDE = (15.0, 85.0)  # |angle| of a lane line seen from a forward camera, degrees
+_HOUGH = {"rho": 1.0, "theta": math.radians(1.0), "threshold": 15, "min_length": 12, "max_gap": 12}
+_CLUSTER = 0.03  # segments of one line agree within this fraction of the width at two rows
+_SEED_LINES = 12
+# The tape's width is measured every few rows below the ROI's middle, where the tape is widest.
+_TAPE_ROW_STEP = 3
+
+
+@dataclass(frozen=True)
+class FrameLines:
+    """One frame's ego lines (x at the bottom row and at ``mid_row``) and the tape runs they cross.
+
+    ``tape_runs`` holds (row, run length) of the raw mask where a line crosses a row inside the frame.
+    """
+
+    left: tuple[float, float]
+    right: tuple[float, float]
+    mid_row: float
+    bottom_row: float
+    tape_runs: tuple[tuple[float, float], ...]
+
+    def vanishing_point(self) -> tuple[float, float] | None:
+        """Where the two lines cross: (x, row); None if they are parallel in the image."""
+        (lb, lm), (rb, rm) = self.left, self.right
+        dy = self.bottom_row - self.mid_row
+        gl, gr = (lm - lb) / dy, (rm - rb) / dy  # x change per row going up
+        if abs(gl - gr) < 1e-9:
+            return None
+        up = (rb - lb) / (gl - gr)
+        return lb + gl * up, self.bottom_row - up
+
+    def angles_deg(self) -> tuple[float, float]:
+        """Each line's angle in the project's convention (left negative, right positive)."""
+        dy = self.bottom_row - self.mid_row
+
+        def angle(x_bottom: float, x_mid: float) -> float:
+            dx = x_bottom - x_mid
+            a = math.degrees(math.atan2(dy, abs(dx))) if dx else 90.0
+            return -a if dx < 0 else a
+
+        return angle(*self.left), angle(*self.right)
+
+
+@dataclass(frozen=True)
+class CameraFit:
+    """A camera's geometry measured on a straight, in working pixels, with how many frames agreed.
+
+    ``lane_width_px`` and ``tape_width_px`` are at the bottom row (the tape's horizontal run there,
+    which may lie beyond the frame's edges: scaled from the rows where it is seen).
+    """
+
+    width: int
+    height: int
+    horizon_row: float
+    vanishing_x: float
+    lane_width_px: float
+    tape_width_px: float | None
+    left_angle_deg: float
+    right_angle_deg: float
+    frames: int
+    frames_used: int
+
+
+def _features(config: AppConfig, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """The thinned feature map (with room for a wide tape), the colour mask (colour features) and grey."""
+    from lanepilot.stages.preprocess import core
+
+    params = dataclasses.replace(
+        config.preprocess, roi_top_width_fraction=1.0, roi_bottom_width_fraction=1.0,
+        line_max_width_px=max(config.preprocess.line_max_width_px, image.shape[1] // 6))
+    edges = core.Preprocessor(params)(image)
+    colour = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    gray = cv2.cvtColor(colour, cv2.COLOR_BGR2GRAY)
+    mask = core.color_mask(colour, params) if params.features == "color" else None
+    return edges, mask, gray
+
+
+def _half_contrast_mask(gray_row: np.ndarray, x: float, dark: bool) -> np.ndarray:
+    """Pixels of a row nearer the line's level than the floor's (the floor being the row's median)."""
+    g = gray_row.astype(np.int16)
+    if dark:
+        g = 255 - g
+    xi = int(round(min(max(x, 0), g.size - 1)))
+    peak = int(g[max(0, xi - 2): xi + 3].max())
+    floor = int(np.median(g))
+    if peak - floor < 8:
+        return np.zeros(g.size, bool)
+    return g >= (peak + floor) / 2
+
+def _side_line(x_bottom: np.ndarray, x_mid: np.ndarray, length: np.ndarray, tol: float, centre: float,
+               left: bool) -> tuple[float, float] | None:
+    """The ego line of one side: of the well-supported segment clusters, the one nearest the centre."""
+    from lanepilot.stages.hough.pairing import candidates
+
+    side = (x_bottom < centre) if left else (x_bottom >= centre)
+    if not side.any():
+        return None
+    cand = candidates(x_bottom[side], x_mid[side], length[side], tol, _SEED_LINES)
+    strong = cand.support >= 0.5 * cand.support.max()
+    order = np.argsort(-cand.x_bottom if left else cand.x_bottom)
+    for i in order:
+        if strong[i]:
+            return float(cand.x_bottom[i]), float(cand.x_mid[i])
+    return None
+
+
+def _run_width(mask_row: np.ndarray, x: float) -> float | None:
+    """Length of the mask's run at (or within two pixels of) column ``x`` in one row."""
+    width = mask_row.size
+    xi = int(round(x))
+    near = [c for c in range(xi - 2, xi + 3) if 0 <= c < width and mask_row[c]]
+    if not near:
+        return None
+    c = min(near, key=lambda v: abs(v - x))
+    lo, hi = c, c
+    while lo > 0 and mask_row[lo - 1]:
+        lo -= 1
+    while hi < width - 1 and mask_row[hi + 1]:
+        hi += 1
+    if lo == 0 or hi == width - 1:
+        return None  # cut by the frame's edge: not the tape's width
+    return float(hi - lo + 1)
+
+
+def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
+    """The ego lines of one frame of a straight (at the working size); None when a side is missing."""
+    height, width = image.shape[:2]
+    edges, mask, gray = _features(config, image)
+    dark = config.preprocess.ridge_polarity == "dark"
+    raw = cv2.HoughLinesP(edges, _HOUGH["rho"], _HOUGH["theta"], int(_HOUGH["threshold"]),
+                          minLineLength=_HOUGH["min_length"], maxLineGap=_HOUGH["max_gap"])
+    if raw is None:
+        return None
+    seg = raw.reshape(-1, 4).astype(np.float64)
+    dx, dy = seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]
+    angle = np.degrees(np.arctan2(np.abs(dy), np.abs(dx)))
+    keep = (angle >= _WIDE[0]) & (angle <= _WIDE[1])
+    seg, dx, dy = seg[keep], dx[keep], dy[keep]
+    if seg.shape[0] < 2:
+        return None
+    bottom = float(height - 1)
+    top = float(np.nonzero(edges.any(axis=1))[0].min()) if edges.any() else 0.5 * bottom
+    mid = 0.5 * (top + bottom)
+    per_row = dx / dy
+    x_bottom = seg[:, 0] + per_row * (bottom - seg[:, 1])
+    x_mid = seg[:, 0] + per_row * (mid - seg[:, 1])
+    length = np.hypot(dx, dy)
+    tol = _CLUSTER * width
+    left = _side_line(x_bottom, x_mid, length, tol, 0.5 * width, left=True)
+    right = _side_line(x_bottom, x_mid, length, tol, 0.5 * width, left=False)
+    if left is None or right is None or not left[1] > left[0] or not right[1] < right[0]:
+        return None
+    tapes = []
+    for row in range(int(mid), height, _TAPE_ROW_STEP):
+        for xb, xm in (left, right):
+            x = xb + (xm - xb) * (bottom - row) / (bottom - mid)
+            row_mask = mask[row] if mask is not None else _half_contrast_mask(gray[row], x, dark)
+            run = _run_width(row_mask, x)
+            if run is not None:
+                tapes.append((float(row), run))
+    return FrameLines(left, right, mid, bottom, tuple(tapes))
+
+
+def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | None:
+    """Medians over frames of a straight (already at the working size); None if no frame had both lines."""
+    found: list[FrameLines] = []
+    total = 0
+    shape = (0, 0)
+    for image in images:
+        total += 1
+        shape = image.shape[:2]
+        lines = frame_lines(config, image)
+        if lines is not None and lines.vanishing_point() is not None:
+            found.append(lines)
+    if not found:
+        return None
+    height, width = shape
+    vps = np.array([f.vanishing_point() for f in found])
+    # A frame whose crossing is far from the others' (a wrong line) does not count.
+    row_med = float(np.median(vps[:, 1]))
+    spread = max(2.0, 3.0 * 1.4826 * float(np.median(np.abs(vps[:, 1] - row_med))))
+    good = [f for f, vp in zip(found, vps, strict=True) if abs(vp[1] - row_med) <= spread]
+    vps = np.array([f.vanishing_point() for f in good])
+    lanes = [f.right[0] - f.left[0] for f in good]
+    horizon = float(np.median(vps[:, 1]))
+    # A run's length grows in proportion to the row's distance below the horizon: scaled to the bottom row.
+    bottom = float(height - 1)
+    tapes = [run * (bottom - horizon) / (row - horizon) for f in good for row, run in f.tape_runs if row > horizon + 1]
+    angles = np.array([f.angles_deg() for f in good])
+    log.info("camera fit: %d of %d frames with both lines, %d agreeing", len(found), total, len(good))
+    return CameraFit(
+        width=int(width), height=int(height),
+        horizon_row=horizon, vanishing_x=float(np.median(vps[:, 0])),
+        lane_width_px=float(np.median(lanes)), tape_width_px=float(np.median(tapes)) if tapes else None,
+        left_angle_deg=float(np.median(angles[:, 0])), right_angle_deg=float(np.median(angles[:, 1])),
+        frames=total, frames_used=len(good),
+    )
