@@ -26,7 +26,7 @@ from ..lanes import Line
 __all__ = ["Curve", "fit_curve", "grow_curve"]
 
 # Row bands the search climbs through, bottom to top.
-_BANDS = 8
+_BANDS = 5
 # A curve needs this many pixels, spread over this share of its rows; else the straight line stands.
 _MIN_PIXELS = 12
 _MIN_SPAN = 0.4
@@ -81,13 +81,9 @@ class Curve(Line):
         return cls(line.slope, line.intercept, 0.0, float(y0), float(y1))
 
 
-def _basis(ys: np.ndarray, y0: float, y1: float) -> np.ndarray:
-    s = (ys - y0) / (y1 - y0)
-    return np.column_stack([1.0 - s, s, 4.0 * s * (1.0 - s)])
-
-
 def _model(ys: np.ndarray, x0: float, x1: float, bow: float, y0: float, y1: float) -> np.ndarray:
-    return _basis(ys, y0, y1) @ np.array([x0, x1, bow])
+    s = (ys - y0) * (1.0 / (y1 - y0))
+    return x0 + (x1 - x0) * s + (4.0 * bow) * s * (1.0 - s)
 
 
 @dataclass(frozen=True)
@@ -113,38 +109,53 @@ def fit_curve(
 
 def _normal(xs: np.ndarray, ys: np.ndarray, weights: np.ndarray, y0: float, y1: float) -> tuple[np.ndarray, np.ndarray]:
     """The weighted normal equations of these pixels (the basis keeps them well conditioned: values in [0, 1])."""
-    a = _basis(ys, y0, y1)
-    aw = a * weights[:, None]
-    return a.T @ aw, aw.T @ xs
+    s = (ys - y0) * (1.0 / (y1 - y0))
+    a = np.empty((3, ys.size))
+    a[1] = s
+    a[0] = 1.0 - s
+    a[2] = 4.0 * s * a[0]
+    aw = a * weights
+    return aw @ a.T, aw @ xs
 
 
 def _solve(
     normal: np.ndarray, rhs: np.ndarray, bow_std: float, max_bow: float, anchor: _Anchor | None = None
 ) -> tuple[float, float, float]:
-    """The curve of the normal equations with its priors: the bow towards 0, the ends towards the line."""
-    normal = normal.copy()
-    rhs = rhs.copy()
-    normal[2, 2] += (_PIXEL_STD / max(bow_std, 1e-9)) ** 2
+    """The curve of the normal equations with its priors: the bow towards 0, the ends towards the line.
+
+    Three unknowns: solved by Cramer's rule in plain floats, far cheaper than a LAPACK call this small.
+    """
+    (a, b, c), (_, e, f), (_, _, i) = normal.tolist()
+    r0, r1, r2 = rhs.tolist()
+    i += (_PIXEL_STD / max(bow_std, 1e-9)) ** 2
     if anchor is not None:
-        for i in (0, 1):
-            weight = (_PIXEL_STD / anchor.std[i]) ** 2
-            normal[i, i] += weight
-            rhs[i] += weight * anchor.x[i]
-    try:
-        x0, x1, bow = np.linalg.solve(normal, rhs)
-    except np.linalg.LinAlgError:
-        return _chord_fit(normal, rhs, 0.0)
+        w0 = (_PIXEL_STD / anchor.std[0]) ** 2
+        w1 = (_PIXEL_STD / anchor.std[1]) ** 2
+        a += w0
+        e += w1
+        r0 += w0 * anchor.x[0]
+        r1 += w1 * anchor.x[1]
+    det = a * (e * i - f * f) - b * (b * i - f * c) + c * (b * f - e * c)
+    if abs(det) < 1e-12:
+        return _chord(a, b, c, e, f, r0, r1, 0.0)
+    x0 = (r0 * (e * i - f * f) - b * (r1 * i - f * r2) + c * (r1 * f - e * r2)) / det
+    x1 = (a * (r1 * i - f * r2) - r0 * (b * i - f * c) + c * (b * r2 - r1 * c)) / det
+    bow = (a * (e * r2 - r1 * f) - b * (b * r2 - r1 * c) + r0 * (b * f - e * c)) / det
     if abs(bow) > max_bow:
         # Re-solve the chord with the bow held at the bound, so the ends stay on the pixels.
-        return _chord_fit(normal, rhs, math.copysign(max_bow, bow))
-    return float(x0), float(x1), float(bow)
+        return _chord(a, b, c, e, f, r0, r1, math.copysign(max_bow, bow))
+    return x0, x1, bow
 
 
-def _chord_fit(normal: np.ndarray, rhs: np.ndarray, bow: float) -> tuple[float, float, float]:
+def _chord(
+    a: float, b: float, c: float, e: float, f: float, r0: float, r1: float, bow: float
+) -> tuple[float, float, float]:
     """The normal equations solved for the chord alone, the bow held."""
-    reduced = rhs[:2] - normal[:2, 2] * bow
-    x0, x1 = np.linalg.lstsq(normal[:2, :2], reduced, rcond=None)[0]
-    return float(x0), float(x1), bow
+    r0, r1 = r0 - c * bow, r1 - f * bow
+    det = a * e - b * b
+    if abs(det) < 1e-12:
+        return r0 / max(a, 1e-12), r1 / max(e, 1e-12), bow
+    return (r0 * e - b * r1) / det, (a * r1 - b * r0) / det, bow
 
 
 def _nearest_per_row(miss: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -248,6 +259,7 @@ def _bends(
 def _across(xs: np.ndarray, ys: np.ndarray, model: tuple[float, float, float], y0: float, y1: float) -> np.ndarray:
     """Each pixel's distance from the model across it: the row distance times the cosine of its lean."""
     x0, x1, bow = model
-    s = (ys - y0) / (y1 - y0)
-    dxdy = ((x1 - x0) + 4.0 * bow * (1.0 - 2.0 * s)) / (y1 - y0)
-    return np.abs(xs - _model(ys, x0, x1, bow, y0, y1)) / np.sqrt(1.0 + dxdy * dxdy)
+    span = 1.0 / (y1 - y0)
+    s = (ys - y0) * span
+    dxdy = ((x1 - x0) + (4.0 * bow) * (1.0 - 2.0 * s)) * span
+    return np.abs(xs - (x0 + (x1 - x0) * s + (4.0 * bow) * s * (1.0 - s))) / np.sqrt(1.0 + dxdy * dxdy)
