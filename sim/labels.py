@@ -9,8 +9,9 @@ an ``ego_lanes.jsonl`` line in the tape frames' format:
 - ``x_left`` / ``x_right``: the tape centre's x at the row; null when no part of the tape is in view
   there (beside the frame, or a gap in the tape); flagged ``*_extrapolated`` when the tape is in view
   but its centre lies past the frame's edge (the scorer does not score such points).
-- ``lane_center_x``: the midpoint of the two tape centres wherever both cross the row, in view or
-  not, so the lateral error is scored even when a low camera sees neither tape at the bottom rows.
+- ``lane_center_x``: the midpoint of the two tapes where both are given, as in the real labels (so
+  the lateral error is scored where a real label would score it: a camera that sees neither tape at
+  the bottom rows, as the Pi Camera 0.22 m up mostly does, gets none there; see ``--rows``).
 
 Left and right are the car's: the tape ``+line_offset_m`` (left of the centre line, in the direction of
 travel) is the left one, which a car heading along the lane sees left of its image centre.
@@ -119,8 +120,8 @@ class Labeller:
                 entry[f"{side}_extrapolated"] = tape.extrapolated
                 if tape.visible:
                     seen.add(side)
-            left, right = tapes["left"].x, tapes["right"].x
-            centre = None if left is None or right is None else 0.5 * (left + right)
+            left, right = entry["x_left"], entry["x_right"]
+            centre = None if left is None or right is None else 0.5 * (tapes["left"].x + tapes["right"].x)
             entry["lane_center_x"] = _round(centre)
             entry["offset_from_image_center_px"] = _round(None if centre is None else centre - self.width / 2)
             rows[str(y)] = entry

@@ -140,15 +140,17 @@ def test_the_record_is_an_ego_lanes_line_with_nulls_flags_and_the_true_centre() 
     low, high = record["rows"]["216"], record["rows"]["180"]
     # A centred Pi Camera 0.22 m up sees neither tape at the bottom row: both beside the frame.
     assert low["x_left"] is None and low["x_right"] is None and not record["both_ego_lanes_labeled"]
-    assert low["lane_center_x"] == pytest.approx(world.working.cx, abs=0.01), "the centre is given all the same"
+    assert low["lane_center_x"] is None, "no centre where no tape is labelled, as in the real labels"
     # At row 180 the tapes' centres are just past the edges while their inner edges are in view.
     assert high["x_left"] < 0 and high["left_extrapolated"]
     assert high["x_right"] > 319 and high["right_extrapolated"]
+    assert high["lane_center_x"] == pytest.approx(world.working.cx, abs=0.01)
     assert high["offset_from_image_center_px"] == pytest.approx(high["lane_center_x"] - 160, abs=0.011)
     place(world, 3.0, 0.08, 10.0)
     turned = labeller.record("frames/b.png")
     row = turned["rows"]["180"]
     assert 0 <= row["x_left"] < 320 and not row["left_extrapolated"] and row["x_right"] is None
+    assert row["lane_center_x"] is None
     assert turned["n_lanes"] == 1
 
 
