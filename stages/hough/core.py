@@ -27,6 +27,7 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line, average_lines, segment_slopes_intercepts
+from .curves import Curve
 from .pairing import pair_lanes
 from .vanishing import vote_pair
 
@@ -51,6 +52,8 @@ Side = Literal["left", "right"]
 # HoughLines' theta is float32 (about 4e-6 degrees of noise); rounding keeps a line that sits exactly
 # on a band edge, such as theta = 40 degrees, inside the band.
 _THETA_DECIMALS = 4
+# Chords a curved lane is drawn with in the debug segments.
+_CURVE_PIECES = 6
 
 
 @dataclass(frozen=True)
@@ -201,11 +204,17 @@ def _voted(edges: np.ndarray, params: HoughParams, roi_top: int | None) -> LaneD
     pair = vote_pair(edges, params, roi_top)
     height = edges.shape[0]
     top = params.horizon_fraction * (height - 1)
-    drawn = [
-        [line.x_at(top), top, line.x_at(height - 1), height - 1]
-        for line in (pair.left, pair.right)
-        if line is not None and line.slope != 0.0
-    ]
+    drawn: list[list[float]] = []
+    for line in (pair.left, pair.right):
+        if line is None or line.slope == 0.0:
+            continue
+        if isinstance(line, Curve):
+            # A curve is drawn as a few chords over its own rows.
+            ys = np.linspace(line.y0, height - 1, _CURVE_PIECES + 1)
+            xs = line.xs_at(ys)
+            drawn += [[xs[k], ys[k], xs[k + 1], ys[k + 1]] for k in range(_CURVE_PIECES)]
+        else:
+            drawn.append([line.x_at(top), top, line.x_at(height - 1), height - 1])
     segments = np.asarray(drawn, dtype=np.float64).reshape(-1, 4)
     segments = np.clip(np.nan_to_num(segments), -1e6, 1e6).astype(np.int32)
     return LaneDetection(

@@ -15,6 +15,7 @@ import numpy as np
 from lanepilot.base.config import AppConfig
 from lanepilot.stages.capture.source import resize_to
 from lanepilot.stages.hough.core import LaneDetection, detect_lanes
+from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.preprocess.core import Preprocessor
 
@@ -48,12 +49,14 @@ class Detection:
         return self.roi_top * self.image_size[1] / self.work_size[1]
 
     def line_in_image(self, side: str) -> Line | None:
-        """This side's lane in image pixels."""
+        """This side's lane in image pixels (a curve stays a curve)."""
         line = self.left if side == "left" else self.right
         if line is None:
             return None
         sx = self.image_size[0] / self.work_size[0]
         sy = self.image_size[1] / self.work_size[1]
+        if isinstance(line, Curve):
+            return Curve(line.slope * sy / sx, line.intercept * sy, line.bow * sx, line.y0 * sy, line.y1 * sy)
         return Line(line.slope * sy / sx, line.intercept * sy)
 
 
