@@ -29,9 +29,9 @@ def grey_floor(look: Look, u0: int, v0: int, size: int, seed: int) -> np.ndarray
 
 def _coords(x0: float, y1: float, u0: int, v0: int, size: int, angle_deg: float) -> tuple[np.ndarray, np.ndarray]:
     """World coordinates of the tile's pixel centres turned by ``angle_deg``: along and across (m)."""
-    x = (x0 + (u0 + np.arange(size, dtype=np.float64)) * RES_M)[None, :]
-    y = (y1 - (v0 + np.arange(size, dtype=np.float64)) * RES_M)[:, None]
-    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    x = (x0 + (u0 + np.arange(size, dtype=np.float64)) * RES_M).astype(np.float32)[None, :]
+    y = (y1 - (v0 + np.arange(size, dtype=np.float64)) * RES_M).astype(np.float32)[:, None]
+    c, s = np.float32(math.cos(math.radians(angle_deg))), np.float32(math.sin(math.radians(angle_deg)))
     return x * c + y * s, -x * s + y * c
 
 
@@ -67,33 +67,47 @@ def _noise_terms(spec: FloorSpec, u0: int, v0: int, size: int, seed: int, grain:
     return out.astype(np.float32)
 
 
+def _per_cell(rows: np.ndarray, cols: np.ndarray, seed: int, count: int) -> np.ndarray:
+    """``count`` hashes per grid cell (rows x cols of integer indices), looked up from a small table:
+    a tile holds a few hundred boards or tiles, so hashing them once each beats hashing every pixel."""
+    r0, c0 = int(rows.min()), int(cols.min())
+    ri, ci = rows - r0, cols - c0
+    n_r, n_c = int(ri.max()) + 1, int(ci.max()) + 1
+    jj, ii = np.meshgrid(np.arange(c0, c0 + n_c), np.arange(r0, r0 + n_r))
+    table = np.stack([hash_nodes(ii * 7919 + jj, np.full_like(ii, k), seed + k) for k in range(count)], axis=-1)
+    return np.take(table.reshape(-1, count), ri * n_c + ci, axis=0)
+
+
 def wood(spec: FloorSpec, x0: float, y1: float, u0: int, v0: int, size: int, seed: int) -> np.ndarray:
     """Planks: rows of boards with staggered joints, growth rings in arcs, per-board colour, dark seams."""
     a, b = _coords(x0, y1, u0, v0, size, spec.angle_deg)
-    width = spec.plank_width_m
-    row = np.floor(b / width)
-    fb = b / width - row
-    row_i = row.astype(np.int64)
-    zero = np.zeros_like(row_i)
-    length = spec.plank_length_m * (0.6 + 0.8 * hash_nodes(row_i, zero + 1, seed + 11))
-    along = a + hash_nodes(row_i, zero, seed + 10) * spec.plank_length_m
+    width = np.float32(spec.plank_width_m)
+    pos = b / width
+    row = np.floor(pos)
+    fb = pos - row
+    row_i = row.astype(np.int32)
+    r0 = int(row_i.min())
+    ri = row_i - r0
+    rows = np.arange(r0, r0 + int(ri.max()) + 1)
+    row_hash = np.stack([hash_nodes(rows, np.zeros_like(rows), seed + 10),
+                         hash_nodes(rows, np.ones_like(rows), seed + 11)], axis=-1)
+    per_row = np.take(row_hash, ri, axis=0)
+    length = np.float32(spec.plank_length_m) * (0.6 + 0.8 * per_row[..., 1])
+    along = a + per_row[..., 0] * np.float32(spec.plank_length_m)
     plank = np.floor(along / length)
     local = along - plank * length
-    plank_i = plank.astype(np.int64)
-    board = row_i * 7919 + plank_i
-    h_tone = hash_nodes(board, zero, seed + 12)
-    h_hue = hash_nodes(board, zero + 2, seed + 13)
-    h_fig = hash_nodes(board, zero + 3, seed + 14)
+    h = _per_cell(row_i, plank.astype(np.int32), seed + 12, 3)
+    h_tone, h_hue, h_fig = h[..., 0], h[..., 1], h[..., 2]
     warp = value_noise(u0, v0, size, size, 24, seed + 15) - 0.5
     centre = (0.2 + 0.6 * h_fig) * length
-    period = spec.ring_period_m * (0.6 + 0.8 * h_hue)
-    q = ((fb - 0.5 + 0.8 * (h_fig - 0.5)) * width + spec.figure * (local - centre) ** 2 / (0.5 + h_tone)
-         + 0.4 * spec.ring_period_m * warp) / period
-    ring = (0.5 + 0.5 * np.cos(2.0 * math.pi * q)).astype(np.float32) ** 3
+    period = np.float32(spec.ring_period_m) * (0.6 + 0.8 * h_hue)
+    q = ((fb - 0.5 + 0.8 * (h_fig - 0.5)) * width + np.float32(spec.figure) * (local - centre) ** 2 / (0.5 + h_tone)
+         + np.float32(0.4 * spec.ring_period_m) * warp) / period
+    ring = (0.5 + 0.5 * np.cos(np.float32(2.0 * math.pi) * q)) ** 3
     colour = _tint(spec.colour or (0, 0, 0), _spread(h_tone, spec.tone), _spread(h_hue, spec.hue))
-    shade = 1.0 - spec.rings * ring
+    shade = 1.0 - np.float32(spec.rings) * ring
     distance = np.minimum(np.minimum(fb, 1.0 - fb) * width, np.minimum(local, length - local))
-    shade *= 1.0 - spec.seam * _line_cover(distance, spec.seam_width_m)
+    shade *= 1.0 - np.float32(spec.seam) * _line_cover(distance, spec.seam_width_m)
     colour *= shade[..., None]
     colour += _noise_terms(spec, u0, v0, size, seed, 3.0, 6.0)[..., None]
     return colour
@@ -104,10 +118,10 @@ def carpet(spec: FloorSpec, x0: float, y1: float, u0: int, v0: int, size: int, s
     tone = np.zeros((size, size), dtype=np.float32)
     if spec.tile_m > 0:
         a, b = _coords(x0, y1, u0, v0, size, 0.0)
-        ia = np.floor(a / spec.tile_m).astype(np.int64)
-        ib = np.floor(b / spec.tile_m).astype(np.int64)
+        ia = np.floor(a / spec.tile_m).astype(np.int32)
+        ib = np.floor(b / spec.tile_m).astype(np.int32)
         checker = ((ia + ib) % 2).astype(np.float32) * 2.0 - 1.0
-        tone = checker * spec.tone + _spread(hash_nodes(ia, ib, seed + 20), 0.3 * spec.tone)
+        tone = checker * spec.tone + _spread(_per_cell(ia, ib, seed + 20, 1)[..., 0], 0.3 * spec.tone)
     colour = _tint(spec.colour or (0, 0, 0), tone, np.zeros_like(tone))
     tufts = spec.pile * (value_noise(u0, v0, size, size, 2, seed + 21) - 0.5) * 2.0
     colour += (tufts + _noise_terms(spec, u0, v0, size, seed, 8.0, 10.0, cell=40))[..., None]
@@ -126,14 +140,14 @@ def _grid(spec: FloorSpec, x0: float, y1: float, u0: int, v0: int, size: int
     ia, ib = np.floor(pa), np.floor(pb)
     fa, fb = pa - ia, pb - ib
     distance = np.minimum(np.minimum(fa, 1.0 - fa), np.minimum(fb, 1.0 - fb)) * t
-    return ia.astype(np.int64), ib.astype(np.int64), distance
+    return ia.astype(np.int32), ib.astype(np.int32), distance
 
 
 def tiles(spec: FloorSpec, x0: float, y1: float, u0: int, v0: int, size: int, seed: int) -> np.ndarray:
     """Square tiles on a grid along ``angle_deg`` (parallel to a straight lane), grout between them."""
     ia, ib, distance = _grid(spec, x0, y1, u0, v0, size)
-    colour = _tint(spec.colour or (0, 0, 0), _spread(hash_nodes(ia, ib, seed + 30), spec.tone),
-                   _spread(hash_nodes(ia, ib, seed + 31), spec.hue))
+    h = _per_cell(ia, ib, seed + 30, 2)
+    colour = _tint(spec.colour or (0, 0, 0), _spread(h[..., 0], spec.tone), _spread(h[..., 1], spec.hue))
     colour += _noise_terms(spec, u0, v0, size, seed, 2.0, 4.0, cell=32)[..., None]
     cover = _line_cover(distance, spec.seam_width_m)[..., None]
     grout = np.asarray(spec.seam_colour or (0.6 * np.asarray(spec.colour or (0, 0, 0))), dtype=np.float32)

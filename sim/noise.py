@@ -9,16 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
-_M32 = np.uint64(0xFFFFFFFF)
-
 
 def hash_nodes(i: np.ndarray, j: np.ndarray, seed: int) -> np.ndarray:
-    """Uniform [0, 1) per integer node (i, j), a pure function of (i, j, seed): boards, tiles, lights."""
-    h = (i.astype(np.uint64) * np.uint64(374761393) + j.astype(np.uint64) * np.uint64(668265263)
-         + np.uint64(seed & 0xFFFFFFFF) * np.uint64(2246822519)) & _M32
-    h = ((h ^ (h >> np.uint64(13))) * np.uint64(1274126177)) & _M32
-    h = h ^ (h >> np.uint64(16))
-    return (h.astype(np.float64) / 4294967296.0).astype(np.float32)
+    """Uniform [0, 1) per integer node (i, j), a pure function of (i, j, seed): boards, tiles, lights.
+
+    32-bit arithmetic that wraps (a multiply-xorshift hash): the same values as the hash of before
+    worlds, which masked 64-bit products to 32 bits, in half the time.
+    """
+    with np.errstate(over="ignore"):
+        h = (np.asarray(i).astype(np.uint32) * np.uint32(374761393) + np.asarray(j).astype(np.uint32)
+             * np.uint32(668265263) + np.uint32(((seed & 0xFFFFFFFF) * 2246822519) & 0xFFFFFFFF))
+        h = (h ^ (h >> np.uint32(13))) * np.uint32(1274126177)
+    h = h ^ (h >> np.uint32(16))
+    return h.astype(np.float32) * np.float32(1.0 / 4294967296.0)
 
 
 def _axis(start: int, size: int, cell: int) -> tuple[np.ndarray, np.ndarray, int, int]:

@@ -7,7 +7,8 @@ floor shows a light at height H where the camera sees the point (x, y, -H): each
 mirror images of the lights near the camera. A lamp is a cluster of ``bulbs`` small discs, a strip a
 line; the finish spreads them into a glow ``spread_deg`` wide and ``streak`` times longer along the
 view (a glossy floor's highlights are long streaks towards the camera), scaled so that the peak is
-``strength`` grey levels, which saturates the sensor as real highlights do.
+``strength`` grey levels, which saturates the sensor as real highlights do, with a ``halo`` of haze
+around it (its peak that share of the core's).
 
 Drawn at a quarter of the frame's size (a blurred glow needs no more), then scaled up and added.
 """
@@ -38,6 +39,7 @@ class Highlights:
         self.k = intrinsics
         self.streak = max(1.0, world.gloss.streak)
         self.spread_px = max(0.5, intrinsics.f * math.radians(world.gloss.spread_deg) / SCALE)
+        self.halo = world.gloss.halo
         self._layer = np.zeros((intrinsics.height // SCALE, intrinsics.width // SCALE, 3), dtype=np.float32)
 
     def __bool__(self) -> bool:
@@ -53,6 +55,12 @@ class Highlights:
         if not drawn:
             return
         blurred = cv2.GaussianBlur(layer, (0, 0), sigmaX=self.spread_px, sigmaY=self.spread_px * self.streak)
+        if self.halo > 0:
+            h, w = blurred.shape[:2]
+            small = cv2.resize(np.minimum(blurred, 255.0), (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+            haze = cv2.GaussianBlur(small, (0, 0), sigmaX=self.spread_px, sigmaY=self.spread_px * self.streak)
+            haze = cv2.resize(haze, (w, h), interpolation=cv2.INTER_LINEAR)
+            blurred = cv2.addWeighted(blurred, 1.0, haze, self.halo * 16.0, 0.0)
         up = cv2.resize(np.clip(blurred, 0, 255).astype(np.uint8), (self.k.width, self.k.height),
                         interpolation=cv2.INTER_LINEAR)
         cv2.add(image, up, dst=image, mask=floor_mask)

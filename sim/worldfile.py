@@ -17,7 +17,7 @@ Every key is checked and errors name the file and the key, as the track loader's
     colour = [20, 120, 200]
     [tape]                             # colour, left_colour, right_colour, wear, grain
     colour = [75, 85, 70]
-    [gloss]                            # reflect, blur_m, streak
+    [gloss]                            # reflect, blur_m, spread_deg, streak, halo
     reflect = 0.5
     [[lights]]                         # kind: lamp | strip (LightSpec)
     kind = "lamp"
@@ -63,7 +63,7 @@ FLOOR_KEYS: dict[str, tuple[str, ...]] = {
                  "stain_size_m"),
 }
 _TOP_KEYS = ("name", "title", "description", "reference", "seed", "floor", "tape", "gloss", "lights", "backdrop")
-_UNIT = {"tone", "hue", "seam", "rings", "wear", "fill", "stains", "reflect"}
+_UNIT = {"tone", "hue", "seam", "rings", "wear", "fill", "stains", "reflect", "halo"}
 """Keys that are a fraction: 0..1 (wear below 1)."""
 
 

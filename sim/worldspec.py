@@ -86,6 +86,8 @@ class GlossSpec:
     blur_m: float = 0.05
     spread_deg: float = 0.4
     streak: float = 1.0
+    halo: float = 0.0
+    """Share of a light's peak in a soft halo four times wider (the haze round a highlight on varnish)."""
 
 
 @dataclass(frozen=True)

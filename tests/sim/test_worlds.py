@@ -209,3 +209,18 @@ def test_unknown_and_broken_world_files_say_so(tmp_path: Path) -> None:
     bad.write_text("[floor\n")
     with pytest.raises(WorldError, match="bad.toml: not valid TOML"):
         worldfile.load(str(bad))
+
+
+def test_the_side_by_side_measurements_read_a_known_frame() -> None:
+    from lanepilot.tools.worldshots import Stats, measure
+
+    frame = np.zeros((240, 320, 3), np.uint8)
+    frame[:] = (10, 130, 210)
+    frame[:, 100:121] = (62, 82, 70)
+    frame[150:152, 40:44] = 255
+    stats = Stats()
+    measure(frame, stats, [(216, 110.0), (216, None)])
+    assert stats.tape_px == [21.0], "the tape's run of pixels across the row"
+    assert stats.floor_bgr == [(10.0, 130.0, 210.0)]
+    assert stats.saturated[0] == pytest.approx(8 / (240 * 320 - int(0.45 * 240) * 320))
+    assert stats.texture[0] < 1e-3, "a flat floor has no fine texture"
