@@ -120,7 +120,7 @@ class Renderer:
             self._mask[:] = 255
         cv2.bitwise_not(self._mask, dst=self._floor_mask)
         if self.backdrop.reflective:
-            cv2.add(image, env, dst=image, mask=self._floor_mask)
+            cv2.add(image, env, dst=image)
         cv2.copyTo(env, self._mask, image)
         return image
 

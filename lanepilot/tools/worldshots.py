@@ -288,9 +288,10 @@ def table(rows: list[tuple[str, str, Stats]]) -> str:
 def timing(world_name: str, frames: int = 600, step_m: float = 0.017) -> dict[str, float]:
     """CPU ms a 640x480 frame (``World.render``, the Pi camera) driving the oval's first metres at 30 fps
     and 0.51 m/s: the median frame (floor tiles already drawn), the mean with the tiles drawn on the way,
-    and the tiles' own mean cost."""
+    and the mean cost of the three tiles around the car (tape on them)."""
     import time
 
+    from lanepilot.sim.texture import TILE as TILE_PX
     from lanepilot.sim.trackfile import load_track
     from lanepilot.sim.world import World, WorldParams
 
@@ -304,9 +305,10 @@ def timing(world_name: str, frames: int = 600, step_m: float = 0.017) -> dict[st
         world.render(k)
         spent.append(time.thread_time() - t0)
     tex = world.texture
+    u, v = tex.to_pixels(np.array([[world.vehicle.state.x, world.vehicle.state.y]]))[0] // TILE_PX
     t0 = time.thread_time()
     for j in range(3):
-        tex.render_tile(0, j)
+        tex.render_tile(int(v), int(u) + j - 1)
     tile = (time.thread_time() - t0) / 3
     return {"median_ms": 1000 * float(np.median(spent)), "mean_ms": 1000 * float(np.mean(spent)),
             "tiles": float(tex.tiles_rendered), "tile_ms": 1000 * tile}
