@@ -31,3 +31,19 @@ def test_each_source_splits_into_its_earlier_and_later_half() -> None:
 def test_unknown_split_is_refused() -> None:
     with pytest.raises(ValueError, match="split"):
         split_frames([], "odd")
+
+
+def test_consecutive_frames_of_the_deeppicar_video(lane_data: Path) -> None:
+    from lanepilot.tools.evaluation.labelled import image_size
+    from lanepilot.tools.evaluation.labels import discover
+    from lanepilot.tools.evaluation.runner import consecutive_frames
+
+    tape = [f for f in discover(lane_data, image_size) if f.source == "tape"]
+    every = consecutive_frames(tape)
+    assert len(every) == 109, "the sequence folder's frames from the first labelled (000) to the last (108)"
+    assert [p.name for p, _ in every[:2]] == ["video01_000_085.png", "video01_001_080.png"]
+    labelled = [label for _, label in every if label is not None]
+    assert len(labelled) == 28 and all(p.name == label.image.name for p, label in every if label is not None)
+    report = consecutive_frames(split_frames(tape, "report"))
+    assert report[0][0].name.startswith("video01_064_") and report[-1][0].name.startswith("video01_108_")
+    assert len(report) == 108 - 64 + 1
