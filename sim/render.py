@@ -23,7 +23,7 @@ import numpy as np
 from .backdrop import make_backdrop
 from .camera import Intrinsics, Mount, Pose, View
 from .specular import Highlights
-from .texture import FloorTexture
+from .texture import MIP_LEVELS, RES_M, FloorTexture
 from .worldspec import WorldSpec
 
 FAR_M = 4.0
@@ -99,10 +99,19 @@ class Renderer:
     def floor(self, view: View) -> np.ndarray:
         """The floor and backdrop as the lens sees them, before the lights' reflections and the camera's
         flaws: BGR, or grey for the studio world (nothing in it has a colour)."""
-        crop, to_world = self.texture.region_stored(*self.floor_region(view))
-        m = view.floor_homography() @ to_world
         w, h = self.k.width, self.k.height
-        image = cv2.warpPerspective(crop, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        region = self.floor_region(view)
+        if not self.texture.mips:
+            crop, to_world = self.texture.region_stored(*region)
+            m = view.floor_homography() @ to_world
+            image = cv2.warpPerspective(crop, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        else:
+            image = np.empty((h, w, 3), dtype=np.uint8)
+            for level, r0, r1 in self._mip_bands(view):
+                crop, to_world = self.texture.region_level(level, *region)
+                m = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -r0], [0.0, 0.0, 1.0]]) @ view.floor_homography() @ to_world
+                cv2.warpPerspective(crop, m, (w, r1 - r0), dst=image[r0:r1], flags=cv2.INTER_LINEAR,
+                                    borderMode=cv2.BORDER_REPLICATE)
         env = self.backdrop.environment(view)
         if image.ndim == 3 and env.ndim == 2:
             env = cv2.cvtColor(env, cv2.COLOR_GRAY2BGR)
@@ -123,6 +132,23 @@ class Renderer:
             cv2.add(image, env, dst=image)
         cv2.copyTo(env, self._mask, image)
         return image
+
+    def _mip_bands(self, view: View) -> list[tuple[int, int, int]]:
+        """(level, first row, end row) of the floor drawn from each mip level: level L where a pixel's
+        footprint on the floor (the geometric mean along and across the view, d^1.5 / (f sqrt(h)))
+        reaches 2^L texels, at distance d_L = (2^L RES f sqrt(h))^(2/3) ahead."""
+        h = self.k.height
+        forward = view.rotation[2, :2] / np.linalg.norm(view.rotation[2, :2])
+        height = max(float(view.centre[2]), 0.01)
+        edges = [h]
+        for level in range(1, MIP_LEVELS):
+            d = ((1 << level) * RES_M * self.k.f * math.sqrt(height)) ** (2.0 / 3.0)
+            uv, depth = view.project_floor(view.centre[:2] + forward * d)
+            row = int(np.clip(math.floor(uv[0, 1]), 0, edges[-1])) if depth[0] > 0 else 0
+            edges.append(row)
+        edges.append(0)
+        return [(level, edges[level + 1], edges[level]) for level in range(MIP_LEVELS)
+                if edges[level] > edges[level + 1]]
 
     def scene(self, view: View, glare: tuple[GlareSpot, ...] = ()) -> np.ndarray:
         """What reaches the lens from ``view``: floor, backdrop, and the lights mirrored in the floor (BGR)."""

@@ -37,6 +37,7 @@ polygons, and a tile only draws the pieces that touch it."""
 _SHIFT = 3
 _LIGHT_SCALE = 8
 """Light patches are drawn and blurred at 1/8 of the texture's resolution, then scaled up."""
+MIP_LEVELS = 3
 WORLD_SEED_STRIDE = 1000003
 """A world's seed shifts every floor seed by this much (seed 0: the track's own floor)."""
 
@@ -162,6 +163,11 @@ class FloorTexture:
         self.channels = 1 if self.world.grey else 3
         """The studio world's floor is stored grey (a third of the memory and the warping), others BGR."""
         self.image = np.zeros((rows, cols, 3) if self.channels == 3 else (rows, cols), dtype=np.uint8)
+        self.mips = [] if self.channels == 1 else [np.zeros((rows >> k, cols >> k, 3), dtype=np.uint8)
+                                                   for k in range(1, MIP_LEVELS)]
+        """The coloured floor at 1/2 and 1/4 of the resolution (block means), for the far floor, where a
+        camera pixel spans several texels and sampling the full texture would alias its fine lines (tile
+        grout, seams) into dots. The studio floor keeps its single level, as it always had."""
         self._done = np.zeros((rows // TILE, cols // TILE), dtype=bool)
         self._tape = tape_pieces(track, line)
         self._light = light_pieces(track, line)
@@ -203,6 +209,22 @@ class FloorTexture:
         self.ensure(u0, v0, u1, v1)
         return self.image[v0:v1, u0:u1], self.pixel_to_world(u0, v0)
 
+    def region_level(self, level: int, x_min: float, y_min: float, x_max: float, y_max: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """``region_stored`` from mip ``level`` (0: the texture itself; 1, 2: half, quarter)."""
+        crop, to_world = self.region_stored(x_min, y_min, x_max, y_max)
+        if level == 0 or not self.mips:
+            return crop, to_world
+        k = 1 << level
+        u0 = int(round((to_world[0, 2] - self.x0) / RES_M))
+        v0 = int(round((self.y1 - to_world[1, 2]) / RES_M))
+        su, sv = u0 // k, v0 // k
+        eu, ev = -(-(u0 + crop.shape[1]) // k), -(-(v0 + crop.shape[0]) // k)
+        half = 0.5 * (k - 1) * RES_M
+        to_level = np.array([[k * RES_M, 0.0, self.x0 + su * k * RES_M + half],
+                             [0.0, -k * RES_M, self.y1 - sv * k * RES_M - half], [0.0, 0.0, 1.0]])
+        return self.mips[level - 1][sv:ev, su:eu], to_level
+
     def ensure(self, u0: int, v0: int, u1: int, v1: int) -> None:
         """Render every tile the pixel rectangle [u0, u1) x [v0, v1) touches that is not rendered yet."""
         for ti in range(v0 // TILE, (v1 - 1) // TILE + 1):
@@ -211,6 +233,10 @@ class FloorTexture:
                     tile = self.render_tile(ti, tj)
                     self.image[ti * TILE:(ti + 1) * TILE, tj * TILE:(tj + 1) * TILE] = (
                         tile if self.channels == 3 else tile[..., 0])
+                    for level, mip in enumerate(self.mips, start=1):
+                        n = TILE >> level
+                        mip[ti * n:(ti + 1) * n, tj * n:(tj + 1) * n] = cv2.resize(tile, (n, n),
+                                                                                 interpolation=cv2.INTER_AREA)
                     self._done[ti, tj] = True
                     self.tiles_rendered += 1
 

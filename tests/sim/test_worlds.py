@@ -224,3 +224,19 @@ def test_the_side_by_side_measurements_read_a_known_frame() -> None:
     assert stats.floor_bgr == [(10.0, 130.0, 210.0)]
     assert stats.saturated[0] == pytest.approx(8 / (240 * 320 - int(0.45 * 240) * 320))
     assert stats.texture[0] < 1e-3, "a flat floor has no fine texture"
+
+
+def test_the_far_floor_levels_are_block_means_at_the_same_world_places() -> None:
+    texture = _world("tiles").texture
+    assert len(texture.mips) == 2 and not _world("studio").texture.mips, "the studio floor has one level"
+    rect = (0.3, -0.6, 1.9, 0.7)
+    full, to_world = texture.region_level(0, *rect)
+    for level in (1, 2):
+        crop, to_level = texture.region_level(level, *rect)
+        k = 1 << level
+        corner = np.linalg.solve(to_world, to_level @ np.array([1.0, 1.0, 1.0]))[:2] - (k - 1) / 2
+        u0, v0 = np.round(corner).astype(int)
+        assert np.allclose(corner, (u0, v0), atol=1e-6), "a level pixel is centred on its block"
+        n_v, n_u = (full.shape[0] - v0) // k - 1, (full.shape[1] - u0) // k - 1
+        blocks = full[v0:v0 + n_v * k, u0:u0 + n_u * k].reshape(n_v, k, n_u, k, 3).mean(axis=(1, 3))
+        assert np.abs(blocks - crop[1:1 + n_v, 1:1 + n_u]).max() <= 1.0, f"level {level} is the floor's block means"
