@@ -11,22 +11,23 @@ frame. In the order a camera does it:
    a frame; one rate dominates in practice: bumps pitch, turns yaw);
 3. auto exposure and auto white balance: the gains applied to this frame were set from the frames
    before it. Each frame is metered (its mean brightness, and its grey-world colour: the per-channel
-   means), and the gains follow the metered targets with a first-order lag (``ae_time_s``,
-   ``awb_time_s``), one frame late, as a real camera's control loop does. A brightness step is
-   therefore seen at full strength, then corrected: 63 % of the way after one time constant;
+   means, divided by the gain it was taken with), and the gains follow the metered targets with a
+   first-order lag (``ae_time_s``, ``awb_time_s``), one frame late, as a real camera's control loop
+   does. A brightness step is therefore seen at full strength, then corrected: 63 % of the way after
+   one time constant. The first frame (a state without a time) starts the loops settled on it;
 4. sensor noise, per pixel and channel: shot noise whose variance grows with the signal, and read
    noise, both amplified by the gain; a window into a precomputed unit-noise field chosen by the
    frame index and seed;
 5. JPEG compression at ``jpeg_quality`` (``cv2.imencode``, then decoded).
 
-About 4 ms a frame at 640x480 for pi-v1's effects and 6-8 ms for wide-low's (JPEG alone is 2.5-3),
+About 3.5 ms a frame at 640x480 for pi-v1's effects and 6-8 ms for wide-low's (JPEG alone is 2-3),
 on one core of a loaded machine (sim/README.md, "Camera models").
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -68,7 +69,8 @@ class SensorParams:
 
 @dataclass(frozen=True)
 class SensorState:
-    """The control loops' memory between frames: the gains set for the next frame and their targets."""
+    """The control loops' memory between frames: the gain and white balance the last frame was taken
+    with, and the targets it metered."""
 
     gain: float = 1.0
     wb: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -130,15 +132,20 @@ class Sensor:
         if image.shape[:2] != (self.height, self.width):
             raise ValueError(f"image is {image.shape[1]}x{image.shape[0]}, the sensor {self.width}x{self.height}")
         p = self.params
-        out = self.optics(image, motion)
-        means = cv2.mean(out)[:3]
-        state = self._advance(state, t_s, means)
-        gains = tuple(state.gain * w for w in state.wb)
-        if any(g != 1.0 for g in gains):
-            table = np.stack([self._levels * g for g in gains], axis=-1)
+        first = state.t_s is None
+        gain, wb = (1.0, (1.0, 1.0, 1.0)) if state.t_s is None else self._lagged(state, t_s - state.t_s)
+        out = self.optics(image, motion, gain)
+        means = tuple(m / gain for m in cv2.mean(out)[:3])
+        target_gain, target_wb = self._targets(means)
+        if first:
+            gain, wb = target_gain, target_wb
+        rest = tuple(gain * w for w in wb) if first else wb
+        if any(r != 1.0 for r in rest):
+            table = np.stack([self._levels * r for r in rest], axis=-1)
             out = cv2.LUT(out, np.clip(np.round(table), 0, 255).astype(np.uint8).reshape(1, 256, 3))
+        state = SensorState(gain, wb, target_gain, target_wb, t_s)
         if self._noise is not None:
-            out = self._add_noise(out, self._noise, gains, index)
+            out = self._add_noise(out, self._noise, tuple(gain * w for w in wb), index)
         if p.jpeg_quality > 0:
             ok, data = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(p.jpeg_quality)])
             if not ok:
@@ -146,10 +153,16 @@ class Sensor:
             out = cv2.imdecode(data, cv2.IMREAD_COLOR)
         return out, state
 
-    def optics(self, image: np.ndarray, motion: FrameMotion = FrameMotion()) -> np.ndarray:
-        """Vignetting, optical blur and motion blur: the light on the sensor before any gain."""
+    def optics(self, image: np.ndarray, motion: FrameMotion = FrameMotion(), gain: float = 1.0) -> np.ndarray:
+        """Vignetting, optical blur and motion blur: the light on the sensor, times the exposure gain
+        (applied with the vignette, in one pass; the blurs are linear, so the order does not matter)."""
         p = self.params
-        out = cv2.multiply(image, self._vignette, scale=1.0 / 255.0) if p.vignette > 0 else image.copy()
+        if p.vignette > 0:
+            out = cv2.multiply(image, self._vignette, scale=gain / 255.0)
+        elif gain != 1.0:
+            out = cv2.convertScaleAbs(image, alpha=gain)
+        else:
+            out = image.copy()
         if p.blur_sigma_px > 0:
             out = cv2.GaussianBlur(out, (0, 0), p.blur_sigma_px)
         dv = blur_length_px(motion.pitch_rate_dps, self.focal_px, p.exposure_time_s)
@@ -159,8 +172,15 @@ class Sensor:
             out = cv2.blur(out, (max(nu, 1), max(nv, 1)))
         return out
 
-    def _advance(self, state: SensorState, t_s: float, means: tuple[float, ...]) -> SensorState:
-        """This frame's gains (the lagged targets of the frames before), and the targets this frame meters."""
+    def _lagged(self, state: SensorState, dt: float) -> tuple[float, tuple[float, float, float]]:
+        """This frame's gain and white balance: the last ones moved towards the targets the last frame metered."""
+        p = self.params
+        dt = max(dt, 0.0)
+        wb = tuple(lag(w, tw, dt, p.awb_time_s) for w, tw in zip(state.wb, state.target_wb, strict=True))
+        return lag(state.gain, state.target_gain, dt, p.ae_time_s), (wb[0], wb[1], wb[2])
+
+    def _targets(self, means: tuple[float, ...]) -> tuple[float, tuple[float, float, float]]:
+        """The gain that brings this frame's mean brightness to the target, and the grey-world balance."""
         p = self.params
         luma = max(sum(w * m for w, m in zip(LUMA_BGR, means, strict=True)), 1e-3)
         target_gain = 1.0
@@ -170,13 +190,7 @@ class Sensor:
         if p.auto_white_balance:
             raw = [(luma / max(m, 1e-3)) ** p.awb_strength for m in means]
             target_wb = (raw[0] / raw[1], 1.0, raw[2] / raw[1])
-        if state.t_s is None:
-            return SensorState(target_gain, target_wb, target_gain, target_wb, t_s)
-        dt = max(t_s - state.t_s, 0.0)
-        gain = lag(state.gain, state.target_gain, dt, p.ae_time_s)
-        wb = tuple(lag(w, tw, dt, p.awb_time_s) for w, tw in zip(state.wb, state.target_wb, strict=True))
-        return replace(state, gain=gain, wb=(wb[0], wb[1], wb[2]), target_gain=target_gain, target_wb=target_wb,
-                       t_s=t_s)
+        return target_gain, target_wb
 
     def _add_noise(self, image: np.ndarray, field: np.ndarray, gains: tuple[float, ...], index: int) -> np.ndarray:
         """Shot and read noise: the unit field's window for this frame, scaled per level and channel."""
