@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -142,3 +145,26 @@ def test_the_command_is_registered_and_checks_its_seeds(tmp_path: Path) -> None:
     assert args.export_labels == tmp_path / "y" and args.every == 5
     assert not (tmp_path / "x").exists()
 
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_lanepilot_sim_exports_labels_at_the_pose_of_each_exported_frame(tmp_path: Path) -> None:
+    """The closed loop for real (stages, pty, firmware): every 10th frame, labelled at its own pose."""
+    track = Path(__file__).resolve().parent / "sim" / "tracks" / "ci-short.toml"
+    labels, run = tmp_path / "labels", tmp_path / "run"
+    cmd = [sys.executable, "-m", "lanepilot.cli", "sim", "--track", str(track), "--no-video", "--out", str(run),
+           "--export-labels", str(labels), "--every", "10"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False,
+                          env={**os.environ, "XDG_RUNTIME_DIR": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    records = {r["frame"]: r for r in map(json.loads, (run / "frames.jsonl").read_text().splitlines())}
+    exported = [json.loads(line) for line in (labels / "ego_lanes.jsonl").read_text().splitlines()]
+    assert [r["frame"] for r in exported] == [k for k in sorted(records) if (k - 1) % 10 == 0]
+    for label in exported:
+        driven = records[label["frame"]]
+        assert label["pose"]["lateral_m"] == pytest.approx(driven["lateral_m"], abs=2e-4), label["frame"]
+        assert label["t_s"] == pytest.approx(driven["t_s"], abs=1e-3)
+    info = tomllib.loads((labels / "source.toml").read_text())
+    assert info["mode"] == "drive" and info["every"] == 10 and info["tracks"] == ["ci-short"]
+    assert len(discover(labels, image_size)) == len(exported)
