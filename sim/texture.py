@@ -150,7 +150,11 @@ def light_pieces(track: Track, line: Centreline) -> list[Piece]:
 
 
 class FloorTexture:
-    """The track's floor in a world as a lazily tiled BGR image; ``region_bgr`` hands the renderer a crop."""
+    """The track's floor in a world as a lazily tiled image (BGR; grey for the studio world).
+
+    ``region_stored`` and ``region_level`` hand the renderer a crop as stored (and its far-floor
+    levels); ``region_bgr`` gives it in colour, ``region`` in grey (the video's inset draws grey).
+    """
 
     def __init__(self, track: Track, line: Centreline, world: WorldSpec | None = None) -> None:
         self.track = track

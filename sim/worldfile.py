@@ -65,6 +65,8 @@ FLOOR_KEYS: dict[str, tuple[str, ...]] = {
 _TOP_KEYS = ("name", "title", "description", "reference", "seed", "floor", "tape", "gloss", "lights", "backdrop")
 _UNIT = {"tone", "hue", "seam", "rings", "wear", "fill", "stains", "reflect", "halo"}
 """Keys that are a fraction: 0..1 (wear below 1)."""
+_SIGNED = ("angle_deg", "offset_m")
+"""Keys that may be negative; every other number is >= 0, and a length (``*_m``) > 0 (but a jitter)."""
 
 
 class WorldError(ValueError):
@@ -118,10 +120,10 @@ def _value(where: str, key: str, annotation: str, value: Any) -> Any:
         raise WorldError(f"{where} = {value!r}: expected a number in 0..1")
     if key == "wear" and number >= 1:
         raise WorldError(f"{where} = {value!r}: expected a number below 1 (1 would remove the tape)")
-    if key not in ("angle_deg", "offset_m") and key not in _UNIT and number < 0:
-        raise WorldError(f"{where} = {value!r}: expected a number >= 0")
-    if key.endswith("_m") and key not in ("offset_m", "jitter_m") and number <= 0:
+    if key.endswith("_m") and key not in _SIGNED and key != "jitter_m" and number <= 0:
         raise WorldError(f"{where} = {value!r}: expected a length > 0")
+    if key not in _SIGNED and number < 0:
+        raise WorldError(f"{where} = {value!r}: expected a number >= 0")
     return number
 
 
