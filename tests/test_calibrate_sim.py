@@ -19,7 +19,7 @@ import pytest
 from lanepilot.base.config import load_config
 from lanepilot.sim.trackfile import load_track
 from lanepilot.sim.world import World, WorldParams
-from lanepilot.tools.camerafit import fit_camera
+from lanepilot.tools.camerafit import choose_features, fit_camera
 from lanepilot.tools.evaluation.detector import Detector
 
 STRAIGHT = Path(__file__).parent / "sim" / "tracks" / "straight.toml"
@@ -60,7 +60,8 @@ def _truth_widths(world: World) -> tuple[float, float]:
 def _truth_horizon(world: World) -> float:
     """The floor's horizon row at the working size: the principal row, up by the focal length times tan(pitch)."""
     cam = world.working
-    return cam.cy - cam.f * math.tan(math.radians(world.params.mount.pitch_deg))
+    mount, _ = world.mount_now()
+    return cam.cy - cam.f * math.tan(math.radians(mount.pitch_deg))
 
 
 def test_fit_measures_horizon_lane_and_tape_width(drive) -> None:
@@ -111,3 +112,21 @@ def test_calibrated_profile_finds_the_tapes(drive, tmp_path: Path) -> None:
                     seen += 1
                     assert line.x_at(row) == pytest.approx(truth, abs=0.03 * WORKING[0])
         assert seen >= 6
+
+
+@pytest.mark.parametrize(("world_name", "features"), [
+    ("studio", {"features": "ridge", "ridge_polarity": "bright"}),  # white tape on grey
+    ("wood", {"features": "color"}),  # grey-blue tape on orange wood, the DeepPiCar floor
+    ("tiles", {"features": "ridge", "ridge_polarity": "dark"}),  # black tape beside dark grout lines
+])
+def test_calibration_picks_the_feature_map_of_the_floor(world_name: str, features: dict[str, str]) -> None:
+    world = World(load_track(STRAIGHT), WorldParams(world=world_name), None)
+    frames = []
+    for i, (x, y, yaw) in enumerate(POSES):
+        world.place(x, y, math.radians(yaw))
+        frames.append(cv2.resize(world.render(i), WORKING, interpolation=cv2.INTER_AREA))
+    choice, fit = choose_features(load_config(preset="lanepilot", camera="paper"), frames)
+    assert choice == features
+    assert fit is not None and fit.horizon_row == pytest.approx(_truth_horizon(world), abs=2.5)
+    lane, _ = _truth_widths(world)
+    assert fit.lane_width_px == pytest.approx(lane, rel=0.03)

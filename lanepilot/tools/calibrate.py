@@ -18,7 +18,8 @@ FILE.toml``); ``--config FILE --save`` writes it into a config file instead.
 
 On frames of a straight stretch (a short video or an image folder: ``--samples`` of them) it also
 measures the camera itself (``camerafit``): the horizon from the two lines' vanishing point, the lane's
-width and the tape's width at the bottom row. The profile then holds everything the lane-pair search
+width and the tape's width at the bottom row, and (``--features auto``) which feature map finds the
+tape on this floor (lighter, darker, or another colour than it). The profile then holds everything the lane-pair search
 needs to know about the camera (``horizon_fraction``, ``lane_width_range``, ``line_max_width_px``, the
 ROI), so a new car needs no hand-tuning. ``--car`` says the camera is a small car's over a taped
 track with tight turns: the bands are widened to follow the tape through them, the vanishing point
@@ -40,7 +41,7 @@ import cv2
 import numpy as np
 
 from lanepilot.base.config import AppConfig, ConfigError
-from lanepilot.tools.camerafit import CameraFit, fit_camera
+from lanepilot.tools.camerafit import CameraFit, choose_features, fit_camera
 
 log = logging.getLogger("calibrate")
 
@@ -77,6 +78,8 @@ class Suggestion:
     notes: tuple[str, ...]
     fit: CameraFit | None = None
     car: bool = False
+    features: dict[str, str] | None = None
+    """The feature map calibration chose (``--features auto``), None to keep the config's."""
 
     def profile(self, config: AppConfig) -> dict[str, dict[str, Any]]:
         """The camera-profile overlay: working size, ROI and bands, and what the camera fit measured."""
@@ -92,7 +95,7 @@ class Suggestion:
             return profile
         width = fit.width
         lane = fit.lane_width_px / width
-        profile["preprocess"]["features"] = config.preprocess.features
+        profile["preprocess"].update(self.features or {"features": config.preprocess.features})
         if fit.tape_width_px is not None:
             profile["preprocess"]["line_max_width_px"] = max(
                 config.preprocess.line_min_width_px, int(math.ceil(TAPE_SLACK * fit.tape_width_px)))
@@ -291,7 +294,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     segments, images = collect(config, args.image, args.samples)
     image = images[-1]
     result = suggest(segments, image.shape[0], config, args.margin)
-    result = with_fit(result, fit_camera(config, images), args.car, args.margin)
+    features = None
+    if args.features == "auto":
+        features, fit = choose_features(config, images)
+    else:
+        fit = fit_camera(config, images)
+    result = dataclasses.replace(with_fit(result, fit, args.car, args.margin), features=features)
     cv2.imwrite(str(args.out), overlay(image, segments, result, config))
     sys.stdout.write(
         f"{len(segments)} segments ({result.n_left} left, {result.n_right} right) on {args.image}\n"
@@ -306,7 +314,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         sys.stdout.write(
             f"camera, over {fit.frames_used} of {fit.frames} frames: horizon at row {fit.horizon_row:.1f} "
             f"({fit.horizon_row / (fit.height - 1):.3f} of the height), lane {fit.lane_width_px:.1f} px "
-            f"({fit.lane_width_px / fit.width:.3f} of the width) and tape {tape} at the bottom row\n")
+            f"({fit.lane_width_px / fit.width:.3f} of the width) and tape {tape} at the bottom row"
+            + (f"; features {result.features}" if result.features else "") + "\n")
     for note in result.notes:
         sys.stdout.write(f"note: {note}\n")
     if args.write_profile is not None:
@@ -329,6 +338,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--out", type=Path, default=Path("calibration.png"), help="overlay PNG to write")
     cal.add_argument("--samples", type=int, default=10, help="frames of a video or camera to collect segments from")
     cal.add_argument("--margin", type=float, default=5.0, help="degrees added on each side of a band")
+    cal.add_argument("--features", choices=("auto", "config"), default="auto",
+                     help="auto: try tape lighter, darker or another colour than the floor and keep the map "
+                     "that finds the straight's lines best; config: the preset's and camera profile's")
     cal.add_argument("--car", action="store_true",
                      help="a small car's camera over a taped track with tight turns (wide bands, curves)")
     cal.add_argument("--write-profile", type=Path, metavar="FILE.toml", help="save the result as a camera profile")

@@ -26,7 +26,14 @@ from lanepilot.base.config import AppConfig
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CameraFit", "FrameLines", "fit_camera", "frame_lines"]
+__all__ = ["FEATURE_CHOICES", "CameraFit", "FrameLines", "choose_features", "fit_camera", "frame_lines"]
+
+FEATURE_CHOICES: tuple[dict[str, str], ...] = (
+    {"features": "ridge", "ridge_polarity": "bright"},
+    {"features": "ridge", "ridge_polarity": "dark"},
+    {"features": "color"},
+)
+"""The feature maps calibration tries: tape lighter than the floor, darker, or of another colour."""
 
 # Generous settings for finding the lines before anything is known about the camera.
 _WIDE = (15.0, 85.0)  # |angle| of a lane line seen from a forward camera, degrees
@@ -90,6 +97,8 @@ class CameraFit:
     right_angle_deg: float
     frames: int
     frames_used: int
+    horizon_spread: float = 0.0
+    """Robust spread (1.4826 MAD) of the frames' vanishing-point rows, px: how well the frames agree."""
 
 
 def _features(config: AppConfig, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -225,4 +234,26 @@ def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | N
         lane_width_px=float(np.median(lanes)), tape_width_px=float(np.median(tapes)) if tapes else None,
         left_angle_deg=float(np.median(angles[:, 0])), right_angle_deg=float(np.median(angles[:, 1])),
         frames=total, frames_used=len(good),
+        horizon_spread=1.4826 * float(np.median(np.abs(vps[:, 1] - horizon))),
     )
+
+
+def choose_features(config: AppConfig, images: list[np.ndarray]) -> tuple[dict[str, str], CameraFit | None]:
+    """The feature map (of ``FEATURE_CHOICES``) that finds the straight's two lines best, and its fit.
+
+    Whether the tape is lighter than the floor, darker, or only of another colour is the track's, not
+    the camera's, and a wrong guess finds nothing (or the floor between two dark lines): each map is
+    tried on the same frames, and the one whose lines are found, and meet at one horizon, in the most
+    frames wins (ties: the steadier horizon).
+    """
+    best: tuple[dict[str, str], CameraFit | None] = (FEATURE_CHOICES[0], None)
+    best_key = (-1.0, 0.0)
+    for choice in FEATURE_CHOICES:
+        trial = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **choice))
+        fit = fit_camera(trial, images)
+        key = (-1.0, 0.0) if fit is None else (fit.frames_used / max(1, fit.frames), -fit.horizon_spread)
+        log.info("features %s: %s", choice, "no lines" if fit is None else
+                 f"{fit.frames_used}/{fit.frames} frames, horizon spread {fit.horizon_spread:.1f} px")
+        if key > best_key:
+            best, best_key = (choice, fit), key
+    return best
