@@ -115,7 +115,8 @@ class Suggestion:
 def with_fit(result: Suggestion, fit: CameraFit | None, car: bool, margin: float) -> Suggestion:
     """The suggestion with the camera's measured geometry: the ROI from the horizon, and (``car``) wide bands."""
     if fit is None:
-        return dataclasses.replace(result, car=car, notes=result.notes + ("no frame showed both lines: the "
+        return dataclasses.replace(result, car=car, notes=result.notes + ("too few frames showed both lines "
+                                   "meeting at one horizon in the frame: the "
                                    "horizon, lane and tape widths are not measured",))
     bottom = fit.height - 1
     roi = round((fit.horizon_row + ROI_LANE_SHARE * (bottom - fit.horizon_row)) / fit.height, 2)

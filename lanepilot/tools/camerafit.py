@@ -42,6 +42,8 @@ _CLUSTER = 0.03  # segments of one line agree within this fraction of the width 
 _SEED_LINES = 12
 # The tape's width is measured every few rows below the ROI's middle, where the tape is widest.
 _TAPE_ROW_STEP = 3
+# A fit needs its lines found, meeting at one horizon, in at least this share of the frames.
+_MIN_AGREEING = 0.5
 
 
 @dataclass(frozen=True)
@@ -202,7 +204,10 @@ def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
 
 
 def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | None:
-    """Medians over frames of a straight (already at the working size); None if no frame had both lines."""
+    """Medians over frames of a straight (already at the working size).
+
+    None unless at least half the frames show both lines meeting at one horizon inside the frame.
+    """
     found: list[FrameLines] = []
     total = 0
     shape = (0, 0)
@@ -221,13 +226,18 @@ def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | N
     spread = max(2.0, 3.0 * 1.4826 * float(np.median(np.abs(vps[:, 1] - row_med))))
     good = [f for f, vp in zip(found, vps, strict=True) if abs(vp[1] - row_med) <= spread]
     vps = np.array([f.vanishing_point() for f in good])
-    lanes = [f.right[0] - f.left[0] for f in good]
+    log.info("camera fit: %d of %d frames with both lines, %d agreeing", len(found), total, len(good))
     horizon = float(np.median(vps[:, 1]))
+    if len(good) < _MIN_AGREEING * total or not 0.0 <= horizon < height - 1:
+        # Too few frames agree (lines not found, or not a straight), or they meet off the frame: no fit,
+        # rather than a profile that would mislead the detector.
+        log.info("camera fit: not measured (%d of %d frames agree, horizon at row %.1f)", len(good), total, horizon)
+        return None
+    lanes = [f.right[0] - f.left[0] for f in good]
     # A run's length grows in proportion to the row's distance below the horizon: scaled to the bottom row.
     bottom = float(height - 1)
     tapes = [run * (bottom - horizon) / (row - horizon) for f in good for row, run in f.tape_runs if row > horizon + 1]
     angles = np.array([f.angles_deg() for f in good])
-    log.info("camera fit: %d of %d frames with both lines, %d agreeing", len(found), total, len(good))
     return CameraFit(
         width=int(width), height=int(height),
         horizon_row=horizon, vanishing_x=float(np.median(vps[:, 0])),
