@@ -91,7 +91,7 @@ class Renderer:
         c = view.centre[:2]
         fwd = view.rotation[2, :2] / np.linalg.norm(view.rotation[2, :2])
         side = np.array([-fwd[1], fwd[0]])
-        half = 0.6 * FAR_M + 0.3
+        half = max(0.6, min(0.5 * self.k.width / self.k.f, 3.0)) * FAR_M + 0.3
         pts = np.array([c - 0.3 * fwd - 0.4 * side, c - 0.3 * fwd + 0.4 * side,
                         c + FAR_M * fwd - half * side, c + FAR_M * fwd + half * side])
         return float(pts[:, 0].min()), float(pts[:, 1].min()), float(pts[:, 0].max()), float(pts[:, 1].max())

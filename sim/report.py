@@ -45,7 +45,7 @@ def summarize(track: Track, options: SimOptions, config: AppConfig, outcome: Out
     recs = outcome.records
     pr = world.progress
     latencies = [r.latency_ms for r in recs if r.latency_ms is not None]
-    mount = options.world.mount
+    mount = world.mount
     return {
         "track": track.name,
         "title": track.title,

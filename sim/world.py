@@ -15,12 +15,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
-from .camera import Intrinsics, Mount, Pose, View
+from .camera import Mount, Pose, View
+from .camerafile import DEFAULT_CAMERA, CameraModel
+from .camerafile import load as load_camera
 from .centreline import Centreline
 from .firmware import Firmware
-from .render import CameraLook, GlareSpot, Renderer, motion_blur_px
+from .render import CameraLook, GlareSpot, Renderer
+from .sensor import FrameMotion, Sensor, SensorParams
 from .texture import FloorTexture
 from .track import Bump, Exposure, Glare, Track
 from .vehicle import Vehicle, VehicleParams
@@ -30,7 +34,6 @@ from .worldspec import WorldSpec
 PROGRESS_EVERY_MS = 10
 JOLT_HZ = 6.0
 JOLT_DECAY_S = 0.15
-AE_TIME_S = 0.5
 OFF_TRACK_M = 0.5
 """Beyond the tape by this much the car has left the track: the run ends."""
 WORKING_SIZE = (320, 240)
@@ -38,7 +41,12 @@ WORKING_SIZE = (320, 240)
 
 @dataclass(frozen=True)
 class WorldParams:
-    mount: Mount = field(default_factory=Mount)
+    mount: Mount | None = None
+    """Where the camera sits (None: the camera model's own mount; --camera-height/--camera-pitch set one)."""
+    camera: str = DEFAULT_CAMERA
+    """The camera model (lens, mount, sensor): a built-in name (``camerafile.names()``) or a .toml path."""
+    sensor: SensorParams | None = None
+    """The sensor's flaws (None: the camera model's; tests pass a bare one for exact pixels)."""
     look: CameraLook = field(default_factory=CameraLook)
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     seed: int = 0
@@ -50,6 +58,15 @@ class WorldParams:
     """The world's variations (None: the world file's own seed)."""
     world_from_track: bool = True
     """A track's own ``world`` key wins over ``world`` (``lanepilot sim --world`` sets this False)."""
+
+    def camera_model(self) -> CameraModel:
+        return load_camera(self.camera)
+
+    def mount_of(self, model: CameraModel | None = None) -> Mount:
+        """The mount in use: the one given, else the camera model's."""
+        if self.mount is not None:
+            return self.mount
+        return (model or self.camera_model()).mount
 
     def world_for(self, track: Track) -> WorldSpec:
         """The world a run of ``track`` is drawn in, with its seed."""
@@ -92,9 +109,16 @@ class World:
         self.line = Centreline(track)
         self.scenery = params.world_for(track)
         self.texture = FloorTexture(track, self.line, self.scenery)
-        self.camera = Intrinsics.pi_camera_v1()
-        self.working = Intrinsics.pi_camera_v1(*WORKING_SIZE)
-        self.renderer = Renderer(self.texture, self.camera, params.look, params.seed, self.scenery)
+        self.camera_model = params.camera_model()
+        self.mount = params.mount_of(self.camera_model)
+        self.camera = self.camera_model.intrinsics
+        self.working = self.camera.scaled(*WORKING_SIZE)
+        self.lens = self.camera_model.lens()
+        self.renderer = Renderer(self.texture, self.lens.render_intrinsics(), params.look, params.seed, self.scenery)
+        k = self.camera
+        self.sensor = Sensor(params.sensor if params.sensor is not None else self.camera_model.sensor, k.width,
+                             k.height, k.f, params.seed, (k.cx, k.cy))
+        self.sensor_state = self.sensor.initial_state()
         psi = math.radians(track.start_heading_deg)
         self.vehicle = Vehicle(params.vehicle, track.start_x, track.start_y, psi, params.seed)
         self.t_ms = 0
@@ -106,7 +130,6 @@ class World:
         self._exposures = [h for h in track.hazards if isinstance(h, Exposure)]
         self.jolts: list[Jolt] = []
         self.scene_gain = 1.0
-        self.ae_gain = 1.0
         self.glare = tuple(self._glare_spot(h) for h in track.hazards if isinstance(h, Glare))
         p = params.vehicle
         self.departure_limit = track.line_offset_m - 0.5 * p.track_width_m - 0.5 * p.wheel_width_m
@@ -119,6 +142,7 @@ class World:
         self.progress.index = loc.index
         self._prev_s = loc.s
         self._update_progress(0.0)
+        self.sensor_state = self.sensor.initial_state()
 
     # ---- clock --------------------------------------------------------------------------------------
 
@@ -187,7 +211,6 @@ class World:
             if hazard.start_m <= s <= hazard.end_m:
                 gain *= hazard.gain
         self.scene_gain = gain
-        self.ae_gain += (gain - self.ae_gain) * (1.0 - math.exp(-dt / AE_TIME_S))
 
     # ---- camera ---------------------------------------------------------------------------------------
 
@@ -203,20 +226,31 @@ class World:
             d_roll += jolt.bump.roll_deg * wave
             d_height += jolt.bump.height_m * wave
             rate += jolt.bump.pitch_deg * env * (w * math.cos(w * t) - math.sin(w * t) / JOLT_DECAY_S)
-        return self.params.mount.jolted(d_pitch, d_roll, d_height), rate
+        return self.mount.jolted(d_pitch, d_roll, d_height), rate
 
     def pose(self) -> Pose:
         st = self.vehicle.state
         return Pose(st.x, st.y, st.psi)
 
     def render(self, index: int) -> np.ndarray:
-        """The camera frame now (640x480 BGR); ``index`` picks the sensor noise."""
-        mount, rate = self.mount_now()
-        blur = motion_blur_px(rate, self.camera, self.params.look.exposure_time_s)
+        """The camera frame now (BGR at the camera model's size); ``index`` picks the sensor noise.
+
+        The scene is drawn through a pinhole at the lens's render intrinsics, bent into the lens's
+        distorted frame, then the sensor meters it, lags its exposure and white balance, blurs, adds
+        noise and compresses.
+        """
+        mount, pitch_rate = self.mount_now()
         st = self.vehicle.state
         near = tuple(g for g in self.glare if math.hypot(g.x - st.x, g.y - st.y) < 8.0)
-        return self.renderer.render(self.pose(), mount, index, exposure=self.scene_gain / self.ae_gain,
-                                    motion_blur_px=blur, glare=near)
+        scene = self.renderer.scene(View.of(self.pose(), mount, self.lens.render_intrinsics()), near)
+        if scene.ndim == 2:
+            scene = cv2.cvtColor(scene, cv2.COLOR_GRAY2BGR)
+        if self.scene_gain != 1.0:
+            scene = cv2.convertScaleAbs(scene, alpha=self.scene_gain)
+        yaw_rate = math.degrees((st.v_right - st.v_left) / self.params.vehicle.track_width_m)
+        image, self.sensor_state = self.sensor.process(self.lens.remap(scene), self.sensor_state, index,
+                                                       self.t_ms / 1000.0, FrameMotion(pitch_rate, yaw_rate))
+        return image
 
     def _glare_spot(self, hazard: Glare) -> GlareSpot:
         i = self.line.index_of(hazard.at_m)

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from lanepilot.base.config import ConfigError, load_config, parse_override
+from lanepilot.base.config import DEFAULT_PRESET, ConfigError, load_config, parse_override
 
 log = logging.getLogger("sim")
 
@@ -78,8 +78,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     how.add_argument("--pid", type=_pid, metavar="KP,KI,KD", help="firmware gains for this run (default: built in)")
     how.add_argument("--seed", type=int, default=0, help="sensor and motor noise seed")
     car = p.add_argument_group("camera and car")
-    car.add_argument("--camera-height", type=float, metavar="M", help="camera height above the floor (0.22)")
-    car.add_argument("--camera-pitch", type=float, metavar="DEG", help="camera pitch down (14)")
+    car.add_argument("--camera-model", metavar="NAME|FILE",
+                     help="the simulated camera: lens, mount and sensor (default pi-v1; --list-cameras)")
+    car.add_argument("--list-cameras", action="store_true", help="list the simulated camera models and exit")
+    car.add_argument("--camera-height", type=float, metavar="M", help="camera height above the floor (the model's)")
+    car.add_argument("--camera-pitch", type=float, metavar="DEG", help="camera pitch down (the model's)")
     car.add_argument("--mismatch", type=float, metavar="FRACTION", help="right motor faster by this fraction (0.02)")
     car.add_argument("--motor-noise", type=float, metavar="FRACTION", help="wheel speed noise (0.01)")
     out = p.add_argument_group("outputs")
@@ -94,7 +97,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pipe = p.add_argument_group("pipeline")
     pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
     pipe.add_argument("--preset", help="algorithm values (default paper)")
-    pipe.add_argument("--camera", help="camera profile (default paper; smallcar is this camera's for --preset robust)")
+    pipe.add_argument("--camera", help="the detector's camera profile (default: the one the camera model names, "
+                                       "else the preset's)")
     pipe.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
     pipe.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="override a config key")
     pipe.add_argument("--router", metavar="ENDPOINT", help="Zenoh router endpoint (default: a free loopback port)")
@@ -116,7 +120,17 @@ def _base_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     for text in args.set:
         section, key, value = parse_override(text)
         flags.setdefault(section, {})[key] = value
-    return load_config(args.config, preset=args.preset, camera=args.camera, overrides=flags)
+    return load_config(args.config, preset=args.preset, camera=args.camera or _model_profile(args), overrides=flags)
+
+
+def _model_profile(args: argparse.Namespace) -> str | None:
+    """The detector profile the simulated camera model names, unless the preset is the paper's own pipeline."""
+    from lanepilot.sim import camerafile
+
+    if (args.preset or DEFAULT_PRESET) == "paper":
+        return None
+    profile = camerafile.load(args.camera_model or camerafile.DEFAULT_CAMERA).profile
+    return profile or None
 
 
 def laps_of(args: argparse.Namespace) -> int | None:
@@ -130,9 +144,9 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     from lanepilot.sim.options import SimOptions
     from lanepilot.sim.world import WorldParams
 
-    params = WorldParams()
+    params = WorldParams(camera=args.camera_model) if args.camera_model else WorldParams()
     mount = dataclasses.replace(
-        params.mount, **{k: v for k, v in (("height_m", args.camera_height), ("pitch_deg", args.camera_pitch))
+        params.mount_of(), **{k: v for k, v in (("height_m", args.camera_height), ("pitch_deg", args.camera_pitch))
                          if v is not None})
     vehicle = dataclasses.replace(
         params.vehicle,
@@ -150,9 +164,19 @@ def _options(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from lanepilot.sim import worldfile
+    from lanepilot.sim import camerafile, worldfile
     from lanepilot.sim.trackfile import TrackError, builtin_tracks, load_track
 
+    try:
+        if args.list_cameras:
+            for name in camerafile.names():
+                model = camerafile.load(name)
+                log.info("%-10s %-40s profile %s", name, model.title, model.profile or "-")
+            return 0
+        if args.camera_model is not None:
+            camerafile.load(args.camera_model)
+    except camerafile.CameraFileError as error:
+        raise ConfigError(str(error)) from None
     try:
         if args.list_worlds:
             for name in worldfile.names():

@@ -180,10 +180,10 @@ class Shooter:
         half = w.track.line_offset_m
         if self.camera_model is None or self.lens is None:
             image = fit(w.render(k))
-            view = View.of(w.pose(), w.params.mount, w.working)
+            view = View.of(w.pose(), w.mount, w.working)
         else:
             image = fit(self._through_camera(k))
-            view = View.of(w.pose(), w.params.mount, self.camera_model.intrinsics.scaled(*SIZE))
+            view = View.of(w.pose(), w.mount, self.camera_model.intrinsics.scaled(*SIZE))
         idx = w.line.ahead(w.progress.index, 3.0, behind_m=0.3)
         tapes: list[tuple[int, float | None]] = []
         for share in TAPE_ROWS:
@@ -202,7 +202,7 @@ class Shooter:
         w = self.world
         render_k = self.lens.render_intrinsics()
         renderer = Renderer(w.texture, render_k, w.params.look, w.params.seed, w.scenery)
-        scene = renderer.scene(View.of(w.pose(), w.params.mount, render_k))
+        scene = renderer.scene(View.of(w.pose(), w.mount, render_k))
         image = self.lens.remap(scene)
         model_k = self.camera_model.intrinsics
         sensor = Sensor(self.camera_model.sensor, model_k.width, model_k.height, model_k.f, seed=k)

@@ -90,7 +90,7 @@ def test_labels_are_the_tapes_rendered_centres_and_a_hand_projection_on_a_straig
         tapes = labeller.tapes_at(row)
         for side, tape_y in (("left", offset), ("right", -offset)):
             tape = tapes[side]
-            expected = _pinhole_x(world.params.mount, lateral, heading, tape_y, row)
+            expected = _pinhole_x(world.mount, lateral, heading, tape_y, row)
             assert tape.x is not None and tape.x == pytest.approx(expected, abs=0.01), (side, row)
             if not tape.inside:
                 continue

@@ -14,6 +14,7 @@ import pytest
 from lanepilot.cli import build_parser
 from lanepilot.sim import worldfile
 from lanepilot.sim.camera import View
+from lanepilot.sim.sensor import SensorParams
 from lanepilot.sim.trackfile import TrackError, parse_track
 from lanepilot.sim.world import World, WorldParams
 from lanepilot.sim.worldfile import WorldError, parse_world
@@ -61,7 +62,8 @@ def test_a_world_renders_the_same_for_its_seed_and_differently_for_another(name:
 
 
 def test_studio_is_grey_and_the_others_are_coloured() -> None:
-    studio = _frames(_world("studio"))[1]
+    noiseless = SensorParams(read_noise=0.0, shot_noise=0.0)
+    studio = _frames(_world("studio", sensor=noiseless))[1]
     assert np.array_equal(studio[..., 0], studio[..., 1]) and np.array_equal(studio[..., 1], studio[..., 2])
     for name in ("wood", "carpet", "tiles", "hall"):
         frame = _frames(_world(name))[1]
@@ -83,7 +85,8 @@ def _tape_pixels(world: World, row_work: int) -> dict[str, np.ndarray]:
 
 
 def test_tape_colours_land_where_the_geometry_puts_the_tape() -> None:
-    hall = _world("hall")
+    raw = SensorParams(read_noise=0.0, shot_noise=0.0, auto_exposure=False)
+    hall = _world("hall", sensor=raw)
     hall.place(1.0, 0.0, 0.0)
     spec = worldfile.load("hall").tape
     seen = _tape_pixels(hall, 140)
@@ -91,7 +94,7 @@ def test_tape_colours_land_where_the_geometry_puts_the_tape() -> None:
     assert 15 <= hsv["left"][0] <= 35 and hsv["left"][1] > 80, f"the left line is yellow: {seen['left']}"
     assert hsv["right"][1] < 60 and hsv["right"][2] > 150, f"the right line is white: {seen['right']}"
     assert spec.left_colour != spec.right_colour
-    tiles = _world("tiles")
+    tiles = _world("tiles", sensor=raw)
     tiles.place(1.0, 0.0, 0.0)
     for side, bgr in _tape_pixels(tiles, 140).items():
         assert bgr.max() < 90, f"black tape on the {side}, darker than the tiles: {bgr}"
@@ -103,7 +106,7 @@ def test_ceiling_lights_are_mirrored_in_the_floor_and_move_as_the_car_moves() ->
     spec = renderer.highlights.lights[0]
     for x in np.arange(0.0, 3.0, 0.1):
         world.place(float(x), 0.0, 0.0)
-        view = View.of(world.pose(), world.params.mount, renderer.k)
+        view = View.of(world.pose(), world.mount, renderer.k)
         lamps = renderer.highlights.positions(spec, float(view.centre[0]), float(view.centre[1]))
         uv, depth = view.project(np.column_stack([lamps, np.full(len(lamps), -spec.height_m)]))
         seen = (depth > 0.5) & (uv[:, 0] > 60) & (uv[:, 0] < 580) & (uv[:, 1] > 150) & (uv[:, 1] < 420)
@@ -115,7 +118,7 @@ def test_ceiling_lights_are_mirrored_in_the_floor_and_move_as_the_car_moves() ->
 
     def highlight_at(x: float) -> tuple[np.ndarray, np.ndarray]:
         world.place(x, 0.0, 0.0)
-        view = View.of(world.pose(), world.params.mount, renderer.k)
+        view = View.of(world.pose(), world.mount, renderer.k)
         with_lights = renderer.scene(view).astype(int)
         lights, renderer.highlights.lights = renderer.highlights.lights, ()
         without = renderer.scene(view).astype(int)
@@ -167,7 +170,8 @@ def test_a_users_world_file_loads_by_path(tmp_path: Path) -> None:
                     '[tape]\ncolour = [0, 0, 200]\n')
     spec = worldfile.load(str(path))
     assert spec.name == "mine" and spec.floor.tile_m == 0.3 and spec.tape.colour == (0.0, 0.0, 200.0)
-    world = World(_track(), WorldParams(world=str(path), world_from_track=False), None)
+    raw = SensorParams(read_noise=0.0, shot_noise=0.0, auto_exposure=False)
+    world = World(_track(), WorldParams(world=str(path), world_from_track=False, sensor=raw), None)
     world.place(1.0, 0.0, 0.0)
     red = _tape_pixels(world, 140)["left"]
     assert red[2] > 120 and red[0] < 60, f"the file's red tape is drawn: {red}"
