@@ -96,7 +96,10 @@ class RoomBackdrop:
         half = self._half
         map_x = cv2.resize(col.astype(np.float32), half, interpolation=cv2.INTER_LINEAR)
         map_y = cv2.resize(row.astype(np.float32), half, interpolation=cv2.INTER_LINEAR)
-        env = cv2.remap(self.panorama, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        if self.reflective:
+            env = cv2.remap(self.panorama, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        else:
+            env = self._wall_only(map_x, map_y, z)
         if self.reflective:
             cos_i = np.sin(np.clip(-elevation, 0.0, None))
             fresnel = FRESNEL_R0 + (1.0 - FRESNEL_R0) * (1.0 - cos_i) ** 5
@@ -105,6 +108,19 @@ class RoomBackdrop:
             weight = cv2.cvtColor(np.clip(weight, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
             cv2.multiply(env, weight, dst=env, scale=1.0 / 255.0)
         return cv2.resize(env, (k.width, k.height), interpolation=cv2.INTER_LINEAR)
+
+
+    def _wall_only(self, map_x: np.ndarray, map_y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The lookup for a matte floor: only the rows that can show the wall (the floor covers the rest,
+        so they stay black), which is the top of the frame for a camera pitched down."""
+        env = np.zeros((*map_x.shape, 3), dtype=np.uint8)
+        seen = np.flatnonzero((z >= -0.05).any(axis=1))
+        if not len(seen):
+            return env
+        rows = min(map_x.shape[0], int(math.ceil((seen.max() + 1) * COARSE / 2)) + 2)
+        cv2.remap(self.panorama, map_x[:rows], map_y[:rows], cv2.INTER_LINEAR, dst=env[:rows],
+                  borderMode=cv2.BORDER_REPLICATE)
+        return env
 
 
 def paint_room(spec: BackdropSpec, cols: int, rows: int, seed: int) -> np.ndarray:
