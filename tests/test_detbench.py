@@ -15,7 +15,15 @@ from typing import Any
 
 import pytest
 
-from lanepilot.tools.detbench.closedloop import Case, grid_cases, grid_row, realtime_cases, realtime_row, stale_stops
+from lanepilot.tools.detbench.closedloop import (
+    Case,
+    grid_cases,
+    grid_row,
+    grid_totals,
+    realtime_cases,
+    realtime_row,
+    stale_stops,
+)
 from lanepilot.tools.detbench.real import check_for
 from lanepilot.tools.detbench.simsets import sim_row
 from lanepilot.tools.detbench.verdict import (
@@ -246,3 +254,11 @@ def test_a_quick_closed_loop_on_the_ci_track_drives_without_departure(tmp_path: 
         assert checks["both lanes"]["value"] == pytest.approx(both)
         assert checks["both lanes"]["passed"] == (both >= 90.0)
     assert "## Closed loop, lockstep grid" in tables
+
+
+def test_grid_totals_count_completed_runs_and_departures_and_give_the_worst_both_lanes_rate() -> None:
+    rows = [grid_row(Case("w", "oval", 6.0), _run()),
+            grid_row(Case("w", "radii", 6.0), _run(departures=2, both_lanes_measured_frames=50)),
+            grid_row(Case("w", "oval", 30.0, laps=1), _run(completed=False, end="stopped"))]
+    assert grid_totals(rows)[2:] == ["| w | 6 fps full | 2/2 | 2 | 50% / 72% |",
+                                     "| w | 30 fps 1 lap | 0/1 | 0 | 95% / 95% |"]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,7 @@ __all__ = [
     "Case",
     "grid_cases",
     "grid_row",
+    "grid_totals",
     "realtime_cases",
     "realtime_row",
     "run_case",
@@ -170,6 +172,24 @@ def realtime_row(case: Case, summary: dict[str, Any]) -> Row:
     )
 
 
+def grid_totals(rows: Sequence[Row]) -> list[str]:
+    """A markdown table of the grid per world and case kind: runs completed, departures, the worst
+    and median both-lanes rate (what a closing note quotes)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        case = Case(**row.data["case"])
+        groups.setdefault((case.world, case.label), []).append(row.data["summary"])
+    lines = ["| world | case | runs completed | departures | both lanes measured, worst / median |",
+             "|---|---|---|---|---|"]
+    for (world, kind), summaries in groups.items():
+        both = sorted(b for b in (both_lanes_pct(s) for s in summaries) if b is not None)
+        done = sum(1 for s in summaries if s.get("completed"))
+        departures = sum(int(s.get("departures") or 0) for s in summaries)
+        spread = f"{both[0]:.0f}% / {statistics.median(both):.0f}%" if both else "-"
+        lines.append(f"| {world} | {kind} | {done}/{len(summaries)} | {departures} | {spread} |")
+    return lines
+
+
 def _done(summary: dict[str, Any]) -> str:
     return "yes" if summary.get("completed") else f"no ({summary.get('end', '?')})"
 
@@ -282,6 +302,7 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResu
         result.add(grid_row(case, summary))
 
     run_cases(cases, settings, "closed-loop", estimate, done)
+    result.notes += ["Totals:", "", *grid_totals(result.rows), ""]
     result.notes.append(_world_note(worlds) + " Lockstep: deterministic, as fast as the pipeline goes; "
                         "'+2 frames': commands reach the firmware two frames late. Both lanes measured: frames "
                         "whose tracking had both sides `measured` (summary.json `both_lanes_measured_frames`).")
