@@ -44,6 +44,9 @@ _SEED_LINES = 12
 _TAPE_ROW_STEP = 3
 # A fit needs its lines found, meeting at one horizon, in at least this share of the frames.
 _MIN_AGREEING = 0.5
+# A line this much wider than the one nearest the centre on its side is the tape (and that a grout line).
+_WIDER = 1.5
+_TAPE_QUANTILE = 75
 
 
 @dataclass(frozen=True)
@@ -129,21 +132,22 @@ def _half_contrast_mask(gray_row: np.ndarray, x: float, dark: bool) -> np.ndarra
         return np.zeros(g.size, bool)
     return g >= (peak + floor) / 2
 
-def _side_line(x_bottom: np.ndarray, x_mid: np.ndarray, length: np.ndarray, tol: float, centre: float,
-               left: bool) -> tuple[float, float] | None:
-    """The ego line of one side: of the well-supported segment clusters, the one nearest the centre."""
+def _side_lines(x_bottom: np.ndarray, x_mid: np.ndarray, length: np.ndarray, tol: float, centre: float,
+                left: bool) -> list[tuple[float, float]]:
+    """One side's well-supported segment clusters (x at the bottom and middle rows), nearest the centre first."""
     from lanepilot.stages.hough.pairing import candidates
 
     side = (x_bottom < centre) if left else (x_bottom >= centre)
     if not side.any():
-        return None
+        return []
     cand = candidates(x_bottom[side], x_mid[side], length[side], tol, _SEED_LINES)
     strong = cand.support >= 0.5 * cand.support.max()
-    order = np.argsort(-cand.x_bottom if left else cand.x_bottom)
-    for i in order:
-        if strong[i]:
-            return float(cand.x_bottom[i]), float(cand.x_mid[i])
-    return None
+    out: list[tuple[float, float]] = []
+    for i in np.argsort(-cand.x_bottom if left else cand.x_bottom):
+        line = float(cand.x_bottom[i]), float(cand.x_mid[i])
+        if strong[i] and all(abs(line[0] - o[0]) > tol or abs(line[1] - o[1]) > tol for o in out):
+            out.append(line)
+    return out
 
 
 def _run_width(mask_row: np.ndarray, x: float) -> float | None:
@@ -188,18 +192,35 @@ def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
     x_mid = seg[:, 0] + per_row * (mid - seg[:, 1])
     length = np.hypot(dx, dy)
     tol = _CLUSTER * width
-    left = _side_line(x_bottom, x_mid, length, tol, 0.5 * width, left=True)
-    right = _side_line(x_bottom, x_mid, length, tol, 0.5 * width, left=False)
-    if left is None or right is None or not left[1] > left[0] or not right[1] < right[0]:
-        return None
-    tapes = []
-    for row in range(int(mid), height, _TAPE_ROW_STEP):
-        for xb, xm in (left, right):
+    def runs(line: tuple[float, float], first_row: int) -> dict[int, float]:
+        xb, xm = line
+        found = {}
+        for row in range(first_row, height, _TAPE_ROW_STEP):
             x = xb + (xm - xb) * (bottom - row) / (bottom - mid)
             row_mask = mask[row] if mask is not None else _half_contrast_mask(gray[row], x, dark)
             run = _run_width(row_mask, x)
             if run is not None:
-                tapes.append((float(row), run))
+                found[row] = run
+        return found
+
+    chosen = []
+    for is_left in (True, False):
+        lines = _side_lines(x_bottom, x_mid, length, tol, 0.5 * width, left=is_left)
+        if not lines:
+            return None
+        measured = [runs(line, int(top)) for line in lines]
+        pick = 0
+        for k in range(1, len(lines)):
+            # The tape, not a grout line or a crack beside it: a strong line at least half as wide again
+            # as the one nearest the centre, row for row where both are seen whole, is taken instead.
+            common = sorted(set(measured[k]) & set(measured[pick]))
+            if common and np.median([measured[k][r] / measured[pick][r] for r in common]) >= _WIDER:
+                pick = k
+        chosen.append((lines[pick], [(float(r), w) for r, w in measured[pick].items()]))
+    (left, left_runs), (right, right_runs) = chosen
+    if not left[1] > left[0] or not right[1] < right[0]:
+        return None
+    tapes = left_runs + right_runs
     return FrameLines(left, right, mid, bottom, tuple(tapes))
 
 
@@ -241,7 +262,10 @@ def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | N
     return CameraFit(
         width=int(width), height=int(height),
         horizon_row=horizon, vanishing_x=float(np.median(vps[:, 0])),
-        lane_width_px=float(np.median(lanes)), tape_width_px=float(np.median(tapes)) if tapes else None,
+        lane_width_px=float(np.median(lanes)),
+        # The upper quartile: a run is cut short by a gap in the mask or a crossing line far more often
+        # than it is lengthened, so short runs are the noise.
+        tape_width_px=float(np.percentile(tapes, _TAPE_QUANTILE)) if tapes else None,
         left_angle_deg=float(np.median(angles[:, 0])), right_angle_deg=float(np.median(angles[:, 1])),
         frames=total, frames_used=len(good),
         horizon_spread=1.4826 * float(np.median(np.abs(vps[:, 1] - horizon))),
