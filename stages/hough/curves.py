@@ -32,6 +32,8 @@ _MIN_PIXELS = 12
 _MIN_SPAN = 0.4
 # Pixels further than this many robust sigmas (or the window) from the fit are left out of the last fit.
 _TRIM_SIGMAS = 2.5
+# Trimmed refits after the growing.
+_TRIMS = 1
 # Noise of one pixel's position across the line, px: the prior on the bow is weighed against it.
 _PIXEL_STD = 1.0
 
@@ -161,8 +163,16 @@ def _chord(
 def _nearest_per_row(miss: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """Indices of the pixel nearest the model in each row."""
     order = np.lexsort((miss, ys))
-    _, first = np.unique(ys[order], return_index=True)
+    rows = ys[order]
+    first = np.empty(rows.size, bool)
+    first[0] = True
+    np.not_equal(rows[1:], rows[:-1], out=first[1:])
     return order[first]
+
+
+def _median(values: np.ndarray) -> float:
+    """The (upper) median by a sort, far cheaper than ``np.median`` for a few hundred values."""
+    return float(np.sort(values)[values.size // 2])
 
 
 def grow_curve(
@@ -203,7 +213,7 @@ def grow_curve(
     anchor = _Anchor((x0, x1), (max(2.0, reach * top_depth), max(2.0, reach)))
     # Bands from the bottom row up: each is searched around the curve fitted to the bands below it,
     # whose normal equations are summed as the search climbs.
-    cuts = np.searchsorted(ys, np.linspace(y1 + 1.0, y0, _BANDS + 1))
+    cuts = np.searchsorted(ys, y1 + 1.0 - (y1 + 1.0 - y0) / _BANDS * np.arange(_BANDS + 1))
     taken: list[np.ndarray] = []
     normal, rhs = np.zeros((3, 3)), np.zeros(3)
     count = 0
@@ -228,10 +238,10 @@ def grow_curve(
     chosen = np.concatenate(taken)
     if np.ptp(ys[chosen]) < _MIN_SPAN * (y1 - y0):
         return None
-    # The last fits leave out the pixels far off the curve (a crossing edge, glare beside the tape).
-    for _ in range(2):
+    # The last fit leaves out the pixels far off the curve (a crossing edge, glare beside the tape).
+    for _ in range(_TRIMS):
         resid = np.abs(xs[chosen] - _model(ys[chosen], *model, y0, y1))
-        sigma = 1.4826 * float(np.median(resid)) + 0.5
+        sigma = 1.4826 * _median(resid) + 0.5
         inliers = chosen[resid <= np.minimum(window[chosen], _TRIM_SIGMAS * sigma)]
         if inliers.size < _MIN_PIXELS:
             return None
