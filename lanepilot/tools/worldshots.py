@@ -286,7 +286,7 @@ def table(rows: list[tuple[str, str, Stats]]) -> str:
 
 
 def timing(world_name: str, frames: int = 600, step_m: float = 0.017) -> dict[str, float]:
-    """CPU ms a 640x480 frame (``World.render``, the Pi camera) driving the oval's first metres at 30 fps
+    """CPU ms a frame (``World.render``, its default camera model) driving the oval's first metres at 30 fps
     and 0.51 m/s: the median frame (floor tiles already drawn), the mean with the tiles drawn on the way,
     and the mean cost of the three tiles around the car (tape on them)."""
     import time
@@ -324,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--worlds", help="comma-separated worlds (default: every built-in world)")
     parser.add_argument("--camera", default="wide-low", help="camera model of sim/cameras, or pinhole (wide-low)")
     parser.add_argument("--seed", type=int, help="the worlds' seed (default: each file's)")
-    parser.add_argument("--timing", action="store_true", help="only measure ms a 640x480 frame in each world")
+    parser.add_argument("--timing", action="store_true", help="only measure ms a frame (World.render) in each world")
     args = parser.parse_args(argv if argv is not None else sys.argv[1:])
     setup_logging("lanepilot")
     if args.timing:
