@@ -220,8 +220,8 @@ class VideoWriter:
     def _inset(self, out: np.ndarray, record: FrameRecord) -> None:
         psi = math.radians(record.psi_deg)
         reach = INSET * INSET_M_PER_PX
-        crop, to_world = self.world.texture.region(record.x - reach, record.y - reach, record.x + reach,
-                                                   record.y + reach)
+        crop, to_world = self.world.texture.region_bgr(record.x - reach, record.y - reach, record.x + reach,
+                                                       record.y + reach)
         # Shrink the 4 mm texture to the inset's scale first (area average: the floor's grain does not
         # alias into a shimmer that would cost the encoder), then turn it.
         small = cv2.resize(crop, None, fx=RES_M / INSET_M_PER_PX, fy=RES_M / INSET_M_PER_PX,
@@ -230,7 +230,6 @@ class VideoWriter:
         m = inset_transform(record.x, record.y, psi)
         full = np.vstack([m, [0, 0, 1]]) @ to_world
         view = cv2.warpAffine(small, full[:2], (INSET, INSET), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        view = cv2.cvtColor(view, cv2.COLOR_GRAY2BGR)
         if len(self.trail) > 1:
             pts = np.array(self.trail) @ m[:, :2].T + m[:, 2]
             cv2.polylines(view, [np.round(pts).astype(np.int32)], False, YELLOW, 1, cv2.LINE_AA)
