@@ -147,11 +147,14 @@ def pose_on_track(world: World, s_m: float, lateral_m: float, heading_deg: float
 
 
 def place(world: World, s_m: float, lateral_m: float, heading_deg: float) -> dict[str, float]:
-    """Put the car at a pose along the track, exposure settled; returns the pose as the world sees it."""
+    """Put the car at a pose along the track; returns the pose as the world sees it.
+
+    The sensor starts afresh, so the next frame is exposed and balanced as if the car had stood there
+    (the sensor's first frame settles its loops); a placed pose has no history to lag behind.
+    """
     pose = pose_on_track(world, s_m, lateral_m, heading_deg)
     world.place(pose.x, pose.y, pose.psi)
-    if hasattr(world, "ae_gain"):
-        world.ae_gain = world.scene_gain
+    world.sensor_state = world.sensor.initial_state()
     pr = world.progress
     return {"s_m": round(pr.s_lap, 3), "lateral_m": round(pr.lateral, 4),
             "heading_deg": round(math.degrees(pr.heading_error), 2)}

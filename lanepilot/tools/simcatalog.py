@@ -52,18 +52,23 @@ def camera_names() -> list[str]:
     return list(camerafile.names()) or [DEFAULT_CAMERA]
 
 
-def camera_profile(camera: str) -> str:
-    """The camera profile frames of this camera model are read with: the model's own, else smallcar."""
+def named_profile(camera: str) -> str:
+    """The camera profile the camera model's file names ("" when it names none yet)."""
     if camera == DEFAULT_CAMERA:
         return DEFAULT_PROFILE
     try:
         from lanepilot.sim import camerafile  # type: ignore[attr-defined]
     except ImportError:
         return DEFAULT_PROFILE
-    profile = getattr(camerafile.load(camera), "profile", "")
+    return str(getattr(camerafile.load(camera), "profile", "") or "")
+
+
+def camera_profile(camera: str) -> str:
+    """The camera profile frames of this camera model are read with: the model's own, else smallcar."""
+    profile = named_profile(camera)
     if not profile:
         log.warning("camera model %s names no camera profile; its frames are read with %s", camera, DEFAULT_PROFILE)
-    return str(profile or DEFAULT_PROFILE)
+    return profile or DEFAULT_PROFILE
 
 
 def world_params(world: str, camera: str, seed: int, base: Any = None) -> Any:

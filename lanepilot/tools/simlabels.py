@@ -36,7 +36,7 @@ from typing import Any
 
 from lanepilot.base.config import ConfigError
 
-from .simcatalog import camera_names, camera_profile, source_name, split_of, world_names, world_params
+from .simcatalog import camera_names, camera_profile, named_profile, source_name, split_of, world_names, world_params
 
 log = logging.getLogger("simlabels")
 
@@ -74,8 +74,9 @@ def pose_rng(spec: SetSpec) -> Any:
 
 
 def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, heading_deg: float,
-              rows: tuple[float, ...], progress: Any, cluster: int = CLUSTER) -> dict[str, Any]:
-    """Render and label one (world, camera, seed) set; returns its counts."""
+              rows: tuple[float, ...], progress: Any, cluster: int = CLUSTER, first: int = 0) -> dict[str, Any]:
+    """Render and label one (world, camera, seed) set; returns its counts. Its clusters take the tracks
+    in turn from the ``first``-th on, so sets too small to visit every track share them out."""
     from lanepilot.sim.labels import place
     from lanepilot.sim.world import World
 
@@ -84,7 +85,8 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
     info = SetInfo(name=source_name(spec.world, spec.camera), profile=camera_profile(spec.camera),
                    world=spec.world, camera=spec.camera, seed=spec.seed, split=split_of(spec.seed), mode="poses",
                    tracks=tuple(t.name for t in tracks), rows=rows,
-                   details={"lateral_m": [-lateral_m, lateral_m], "heading_deg": [-heading_deg, heading_deg],
+                   details={"profile_named_by_camera": bool(named_profile(spec.camera)),
+                            "lateral_m": [-lateral_m, lateral_m], "heading_deg": [-heading_deg, heading_deg],
                             "cluster": cluster, "cluster_span_m": CLUSTER_SPAN_M})
     params = world_params(spec.world, spec.camera, spec.seed)
     rng = pose_rng(spec)
@@ -93,7 +95,7 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
     with SetWriter(out / spec.folder, info) as writer:
         base = 0.0
         for j in range(spec.frames):
-            track = tracks[(j // cluster) % len(tracks)]
+            track = tracks[(first + j // cluster) % len(tracks)]
             if j % cluster == 0:
                 base = float(rng.uniform(0.0, max(0.0, track.lap_length_m - CLUSTER_SPAN_M)))
             world = worlds.get(track.name) or worlds.setdefault(track.name, World(track, params, None))
@@ -148,7 +150,10 @@ def generate(out: Path, specs: list[SetSpec], tracks: list[Any], *, lateral_m: f
 
     rows = rows or ROW_FRACTIONS
     progress = Progress(sum(s.frames for s in specs))
-    sets = [write_set(out, spec, tracks, lateral_m, heading_deg, rows, progress, cluster) for spec in specs]
+    sets = []
+    for spec in specs:
+        first = sum(-(-s.frames // cluster) for s in specs[:len(sets)])
+        sets.append(write_set(out, spec, tracks, lateral_m, heading_deg, rows, progress, cluster, first))
     wall = time.monotonic() - progress.start
     summary = {"frames": sum(s["frames"] for s in sets), "bytes": sum(s["bytes"] for s in sets),
                "wall_s": round(wall, 1), "frames_per_s": round(progress.rate, 2),

@@ -1,9 +1,11 @@
 """Labels from the world's geometry: they must be where the tape is, in the frame the capture stage gets.
 
-On a straight, clean floor (no sensor noise, blur or vignetting) the label of each tape at a row is
-checked against (a) the tape's centre found in the rendered frame itself, after the same resize the
-capture stage does, and (b) a pinhole projection worked out here from the mount alone, independent
-of ``View``. Then the rules of the format: null out of view and in gaps, flagged past the edge.
+On a straight, clean floor (no sensor noise, blur, vignetting or auto exposure) the label of each
+tape at a row is checked, for every camera model (the wide ones with barrel distortion too), against
+(a) the tape's centre found in the rendered frame itself, after the same resize the capture stage
+does, and (b) a projection worked out here from the mount, focal length and distortion coefficients,
+independent of ``View``. Then the rules of the format: null out of view and in gaps, flagged past
+the edge.
 """
 
 from __future__ import annotations
@@ -13,22 +15,28 @@ import math
 import numpy as np
 import pytest
 
-from lanepilot.sim.camera import HFOV_DEG, Mount
+from lanepilot.sim.camerafile import names as camera_names
 from lanepilot.sim.labels import Labeller, place, scoring_rows
 from lanepilot.sim.render import CameraLook
+from lanepilot.sim.sensor import SensorParams
 from lanepilot.sim.trackfile import parse_track
 from lanepilot.sim.world import World, WorldParams
 from lanepilot.stages.capture.source import resize_to
 
 CLEAN = CameraLook(noise_sigma=0.0, blur_sigma_px=0.0, vignette=0.0)
+BARE = SensorParams(vignette=0.0, blur_sigma_px=0.0, read_noise=0.0, shot_noise=0.0, auto_exposure=False,
+                    auto_white_balance=False, jpeg_quality=0)
+SIDE_MARGIN_PX = 40.0
+"""Under a wide lens, the label's centre is compared with the frame's only this far from its sides."""
 POSES = [(0.0, 0.0), (0.06, 4.0), (-0.08, -6.0), (0.03, -10.0), (-0.05, 10.0)]
 """(lateral m, heading deg): a centred car, and off-centre and turned ones as a real car drives."""
 
 
-def _straight(**extra: object) -> World:
+def _straight(camera: str = "pi-v1", **extra: object) -> World:
     data = {"name": "straight", "closed": False, "segments": [{"straight": 12.0}],
             "floor": {"grain": 0.0, "blotch": 0.0}, **extra}
-    return World(parse_track(data, "test"), WorldParams(look=CLEAN), None)
+    return World(parse_track(data, "test"), WorldParams(look=CLEAN, sensor=BARE, camera=camera, world="studio"),
+                 None)
 
 
 def _frame(world: World, index: int = 0) -> np.ndarray:
@@ -58,18 +66,31 @@ def _tape_centre_in_image(row: np.ndarray, guess: float) -> float | None:
     return 0.5 * (left + right)
 
 
-def _pinhole_x(mount: Mount, lateral: float, heading_deg: float, tape_y: float, row: float) -> float:
-    """Where the floor line y = tape_y crosses image row ``row`` for a car at (x, lateral) heading
-    ``heading_deg``: the camera ray through that row, intersected with the floor, worked out by hand."""
-    width, height = 320, 240
-    f = (width / 2) / math.tan(math.radians(HFOV_DEG / 2))
-    cx, cy = (width - 1) / 2, (height - 1) / 2
-    p, psi, h = math.radians(mount.pitch_deg), math.radians(heading_deg), mount.height_m
-    b = (row - cy) / f
-    t = h / (b * math.cos(p) + math.sin(p))
-    along = math.cos(p) - b * math.sin(p)
-    a = (along * math.sin(psi) - (tape_y - lateral) / t) / math.cos(psi)
-    return cx + f * a
+def _hand_x(world: World, lateral: float, heading_deg: float, tape_y: float, row: float) -> float | None:
+    """Where the floor line y = tape_y crosses image row ``row`` (working size) for the car at x = 3 m,
+    ``lateral`` left of the centre line, turned ``heading_deg``: points along the line taken into the
+    camera's frame by hand, through OpenCV's radial model, and the row's crossing interpolated."""
+    k, mount = world.working, world.mount
+    p, psi = math.radians(mount.pitch_deg), math.radians(heading_deg)
+    forward = np.array([math.cos(psi), math.sin(psi), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    right = np.array([math.sin(psi), -math.cos(psi), 0.0])
+    axis, down = math.cos(p) * forward - math.sin(p) * up, -math.sin(p) * forward - math.cos(p) * up
+    centre = np.array([3.0, lateral, 0.0]) + mount.forward_m * forward + mount.height_m * up
+    ahead = np.linspace(2.5, 8.0, 22000)
+    d = np.column_stack([ahead, np.full_like(ahead, tape_y), np.zeros_like(ahead)]) - centre
+    z = d @ axis
+    d, z = d[z > 0.05], z[z > 0.05]
+    x, y = (d @ right) / z, (d @ down) / z
+    r2 = x * x + y * y
+    scale = 1.0 + k.k1 * r2 + k.k2 * r2 * r2
+    u, v = k.f * x * scale + k.cx, k.f * y * scale + k.cy
+    hits = np.flatnonzero((v[:-1] - row) * (v[1:] - row) <= 0)
+    if not len(hits):
+        return None
+    i = int(hits[0])
+    t = (row - v[i]) / (v[i + 1] - v[i])
+    return float(u[i] + t * (u[i + 1] - u[i]))
 
 
 def test_scoring_rows_are_the_shared_readmes() -> None:
@@ -77,29 +98,40 @@ def test_scoring_rows_are_the_shared_readmes() -> None:
     assert scoring_rows(720) == (648, 540)
 
 
+@pytest.mark.parametrize("camera", camera_names())
 @pytest.mark.parametrize(("lateral", "heading"), POSES)
-def test_labels_are_the_tapes_rendered_centres_and_a_hand_projection_on_a_straight(lateral: float,
+def test_labels_are_the_tapes_rendered_centres_and_a_hand_projection_on_a_straight(camera: str, lateral: float,
                                                                                   heading: float) -> None:
-    world = _straight()
+    """In-frame labels equal the hand projection (to 0.05 px: the world interpolates between centre-line
+    samples 1 cm apart). The frame shows the tape's edges where they project (to 0.5 px), and its centre
+    within a pixel of the label; beside the frame's sides a wide lens squeezes a tape's outer half more
+    than its inner half, so there only the edges are compared (their midpoint is then up to 0.8 px off
+    the centre's projection, which is the label)."""
+    world = _straight(camera)
     place(world, 3.0, lateral, heading)
     labeller = Labeller(world)
     image = _frame(world)
     offset = world.track.line_offset_m
-    checked = 0
-    for row in range(124, 236, 4):
+    margin = SIDE_MARGIN_PX if world.working.k1 or world.working.k2 else 0.0
+    edges = centres = 0
+    for row in range(120, 236, 2):
         tapes = labeller.tapes_at(row)
         for side, tape_y in (("left", offset), ("right", -offset)):
             tape = tapes[side]
-            expected = _pinhole_x(world.mount, lateral, heading, tape_y, row)
-            assert tape.x is not None and tape.x == pytest.approx(expected, abs=0.01), (side, row)
             if not tape.inside:
                 continue
+            expected = _hand_x(world, lateral, heading, tape_y, row)
+            assert expected is not None and tape.x == pytest.approx(expected, abs=0.05), (side, row)
             seen = _tape_centre_in_image(image[row], tape.x)
             if seen is None:
                 continue
-            assert abs(seen - tape.x) < 1.0, f"{side} tape at row {row}: label {tape.x:.2f}, image {seen:.2f}"
-            checked += 1
-    assert checked >= 10, "enough rows had a tape fully in view to compare"
+            _, inner, outer = world.lines_at_row(row, labeller.offsets[side])
+            assert abs(seen - 0.5 * (inner + outer)) < 0.5, f"{side} tape's edges at row {row}"
+            edges += 1
+            if margin <= tape.x <= world.working.width - 1 - margin:
+                assert abs(seen - tape.x) < 1.0, f"{side} tape at row {row}: label {tape.x:.2f}, image {seen:.2f}"
+                centres += 1
+    assert edges >= 16 and centres >= 6, f"enough rows had a tape fully in view to compare ({edges}, {centres})"
 
 
 def test_left_is_the_cars_left_and_the_labels_follow_the_car() -> None:
@@ -175,7 +207,7 @@ def test_a_label_follows_a_curve_and_the_pose_helper_puts_the_car_where_asked() 
     data = {"name": "bend", "closed": False, "segments": [{"straight": 2.0}, {"arc": 90.0, "radius": 1.0},
                                                           {"straight": 2.0}],
             "floor": {"grain": 0.0, "blotch": 0.0}}
-    world = World(parse_track(data, "test"), WorldParams(look=CLEAN), None)
+    world = World(parse_track(data, "test"), WorldParams(look=CLEAN, sensor=BARE, world="studio"), None)
     pose = place(world, 2.3, 0.05, -8.0)
     assert pose == {"s_m": pytest.approx(2.3, abs=0.011), "lateral_m": pytest.approx(0.05, abs=1e-3),
                     "heading_deg": pytest.approx(-8.0, abs=0.6)}
