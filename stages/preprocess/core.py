@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from lanepilot.base.schema.preprocess import PreprocessParams
+from lanepilot.stages.preprocess.contrast import contrast_lines
 
 __all__ = [
     "PreprocessParams",
@@ -215,7 +216,9 @@ def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | Non
     band = image[top:]
     edges = out if out is not None else np.empty((height, width), np.uint8)
     edges[:top] = 0
-    if params.features == "color":
+    if params.features == "contrast":
+        edges[top:] = contrast_lines(band, top, height, params)
+    elif params.features == "color":
         colour = band if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
         mask = color_mask(colour[:, :, :3], params)
         edges[top:] = centreline_pixels(mask, params.line_min_width_px, params.line_max_width_px)

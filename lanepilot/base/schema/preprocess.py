@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-FEATURES = ("canny", "ridge", "ridge+canny", "color")
+FEATURES = ("canny", "ridge", "ridge+canny", "color", "contrast")
 POLARITIES = ("bright", "dark")
 
 
@@ -29,6 +29,9 @@ class PreprocessParams:
       the floor's being the median over the ROI; made for tape on a uniformly coloured floor. With
       ``color_darker`` > 0 they must also be that much darker (L) than the floor, which drops glare.
     - ``ridge+canny``: both maps together.
+    - ``contrast``: a band that differs in Lab colour (lightness and chroma) from the floor on both
+      sides by ``contrast_min_distance``, while its two sides agree (``stages/preprocess/contrast.py``):
+      tape of any colour on any floor. Its widths follow the perspective from ``horizon_fraction``.
 
     Both new maps are thinned to the centres of their runs between ``line_min_width_px`` and
     ``line_max_width_px`` wide, so a thick tape or marking gives Hough one centreline, not two edges,
@@ -68,6 +71,8 @@ class PreprocessParams:
     yellow_ridge: bool = False  # ours, off: also find ridges in the yellow channel min(R, G) - B itself
     dot_contrast: float = 0.0  # ours, off: ridge contrast a raised pavement marker needs, seen both ways
     dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
+    contrast_min_distance: float = 18.0  # ours ("contrast"): Lab L1 distance from the floor on both sides
+    horizon_fraction: float = -1.0  # ours ("contrast"): where tape narrows to nothing; < 0 = one width for all rows
 
     def __post_init__(self) -> None:
         if self.blur_kernel < 0 or (self.blur_kernel > 1 and self.blur_kernel % 2 == 0):
@@ -101,6 +106,11 @@ class PreprocessParams:
             raise ValueError("ridge_min_delta must be in [0, 255] and ridge_contrast >= 0")
         if self.color_min_distance < 0 or self.color_darker < 0:
             raise ValueError("color_min_distance and color_darker must be >= 0")
+        if self.contrast_min_distance <= 0:
+            raise ValueError(f"contrast_min_distance must be > 0, got {self.contrast_min_distance}")
+        if self.horizon_fraction >= self.roi_top_fraction:
+            raise ValueError(f"horizon_fraction ({self.horizon_fraction}) must lie above the ROI's top "
+                             f"({self.roi_top_fraction}), or below 0 for no perspective")
         if self.dot_contrast < 0 or self.dot_max_px < 1:
             raise ValueError(f"need dot_contrast >= 0 and dot_max_px >= 1, got {self.dot_contrast}, {self.dot_max_px}")
         if not 1 <= self.line_min_width_px <= self.line_max_width_px:

@@ -1,0 +1,114 @@
+"""The ``contrast`` feature map: a band that differs from the floor on both sides, in any colour.
+
+Tape on a small car's track is white on carpet, black on tiles, blue or grey on wood, yellow on
+concrete. A bright-line (ridge) filter finds only the first; a chroma mask only the coloured ones.
+What every tape has in common is that it is a band, about a tape's width across, whose colour (Lab:
+lightness and chroma together) lies outside the floor's on BOTH sides, channel by channel. That
+rejects steps (a shadow's edge, a wall's foot, glare's rim): across a step the pixel lies between
+its two sides. The floor beside a pixel is read from a small box mean, so grain and tufts average out.
+
+Widths follow the perspective: a tape ``line_max_width_px`` wide at the bottom row narrows linearly
+to nothing at the horizon (``horizon_fraction`` of the height; below 0, no perspective). Each row
+looks ``reach = 0.75 w(y) + 1`` pixels to either side, so the middle half of the tape passes and the
+grout line or crack a fraction of a tape wide is left out by the run width. Columns are searched the
+same way, for tape that runs across the frame in a turn. Pure numpy/OpenCV on the ROI's rows.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+from lanepilot.base.schema.preprocess import PreprocessParams
+
+MIN_WIDTH_SHARE = 0.3
+"""Runs narrower than this share of the row's tape width are not tape (grout, cracks, seams)."""
+MAX_WIDTH_SHARE = 1.2
+ALONG_MIN_SHARE = 0.12
+"""Down a column, tape that crosses the frame is foreshortened (by height / distance, about a third
+near the car): runs shorter than this share of the row's tape width are grout or seams."""
+SIDE_BOX = 7
+"""The floor beside the tape is read as a 7x7 mean, so wood grain and carpet tufts average out."""
+
+
+def tape_widths(top: int, rows: int, height: int, params: PreprocessParams) -> np.ndarray:
+    """The expected tape width (px) at each of ``rows`` rows from ``top``, by the perspective."""
+    y = top + np.arange(rows, dtype=np.float64)
+    if params.horizon_fraction < 0:
+        return np.full(rows, float(params.line_max_width_px))
+    horizon = params.horizon_fraction * height
+    share = np.clip((y - horizon) / max(1.0, height - 1 - horizon), 0.05, 1.0)
+    return params.line_max_width_px * share
+
+
+@functools.lru_cache(maxsize=8)
+def _sides(top: int, rows: int, width: int, height: int, params: PreprocessParams) -> tuple[np.ndarray, ...]:
+    """Column indices of the left/right samples and row indices of the upper/lower ones, per pixel."""
+    widths = tape_widths(top, rows, height, params)
+    reach = np.round(0.75 * widths + 1).astype(np.intp)
+    cols = np.arange(width, dtype=np.intp)[None, :]
+    left = np.clip(cols - reach[:, None], 0, width - 1)
+    right = np.clip(cols + reach[:, None], 0, width - 1)
+    r = np.arange(rows, dtype=np.intp)[:, None]
+    up = np.broadcast_to(np.clip(r - reach[:, None], 0, rows - 1), (rows, width))
+    down = np.broadcast_to(np.clip(r + reach[:, None], 0, rows - 1), (rows, width))
+    out = (left, right, np.ascontiguousarray(up), np.ascontiguousarray(down), widths)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold: float) -> np.ndarray:
+    """Pixels that stand above (or below) both samples, summed over L, a and b, by ``threshold``.
+
+    Per channel the pixel counts by how far it lies outside the range of its two sides: a step (one
+    side like the pixel, the other not) counts nothing, a band lighter, darker or of another hue than
+    the floor on both sides counts its smaller difference. Glare on one side leaves a tape's hue
+    difference standing.
+    """
+    above = np.minimum(lab - first, lab - second)
+    below = np.minimum(first - lab, second - lab)
+    excess = np.maximum(above, 0) + np.maximum(below, 0)
+    return excess.sum(axis=-1) >= threshold
+
+
+def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int) -> np.ndarray:
+    """Centres of the runs of ``mask`` along ``axis`` (1: rows, 0: columns) whose length lies in
+    [low, high] of the image row the run starts on; runs the map's border cuts are left out."""
+    m = mask if axis == 1 else mask.T
+    lines, length = m.shape
+    padded = np.zeros((lines, length + 2), np.int8)
+    padded[:, 1:-1] = m
+    steps = np.diff(padded, axis=1)
+    line_of_start, starts = np.nonzero(steps == 1)
+    _, ends = np.nonzero(steps == -1)
+    run = ends - starts
+    row = line_of_start if axis == 1 else starts
+    keep = (run >= low[row]) & (run <= high[row]) & (starts > 0) & (ends < length)
+    out = np.zeros((lines, length), np.uint8)
+    out[line_of_start[keep], (starts[keep] + ends[keep] - 1) // 2] = 255
+    return out if axis == 1 else out.T
+
+
+def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessParams) -> np.ndarray:
+    """The centreline pixels (255) of tape-like bands in the ROI rows ``band`` (BGR or grey)."""
+    colour = band[:, :, :3] if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
+    if params.blur_kernel > 1:
+        colour = cv2.GaussianBlur(colour, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
+    lab = cv2.cvtColor(colour, cv2.COLOR_BGR2LAB)
+    floor = cv2.blur(lab, (SIDE_BOX, SIDE_BOX)).astype(np.int16)
+    lab = lab.astype(np.int16)
+    rows, width = lab.shape[:2]
+    left, right, up, down, widths = _sides(top, rows, width, height, params)
+    threshold = params.contrast_min_distance
+    across = _band_mask(lab, np.take_along_axis(floor, left[:, :, None], axis=1),
+                        np.take_along_axis(floor, right[:, :, None], axis=1), threshold)
+    along = _band_mask(lab, np.take_along_axis(floor, up[:, :, None], axis=0),
+                       np.take_along_axis(floor, down[:, :, None], axis=0), threshold)
+    low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
+    high = MAX_WIDTH_SHARE * widths + 1
+    lines = _run_centres(across, low, high, axis=1)
+    lines |= _run_centres(along, np.maximum(params.line_min_width_px, ALONG_MIN_SHARE * widths), high, axis=0)
+    return lines

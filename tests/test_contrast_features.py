@@ -1,0 +1,81 @@
+"""The ``contrast`` feature map finds tape of any colour on any floor, and leaves steps and grout out."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lanepilot.base.schema.preprocess import PreprocessParams
+from lanepilot.stages.preprocess.contrast import contrast_lines, tape_widths
+from lanepilot.stages.preprocess.core import Preprocessor
+
+WIDTH, HEIGHT = 320, 240
+PARAMS = PreprocessParams(features="contrast", blur_kernel=3, line_max_width_px=24, horizon_fraction=0.2,
+                          contrast_min_distance=30.0)
+
+
+def _floor(bgr: tuple[int, int, int]) -> np.ndarray:
+    return np.full((HEIGHT, WIDTH, 3), bgr, np.uint8)
+
+
+def _vertical_tape(image: np.ndarray, centre: int, width: int, bgr: tuple[int, int, int]) -> np.ndarray:
+    image[:, centre - width // 2:centre - width // 2 + width] = bgr
+    return image
+
+
+def _columns_found(image: np.ndarray, params: PreprocessParams = PARAMS) -> np.ndarray:
+    edges = Preprocessor(params)(image)
+    return np.flatnonzero(edges[200])
+
+
+@pytest.mark.parametrize(("floor", "tape"), [
+    ((60, 60, 60), (230, 230, 230)),  # white tape on grey carpet
+    ((200, 205, 210), (20, 20, 20)),  # black tape on pale tiles
+    ((40, 140, 200), (90, 80, 60)),  # blue-grey painter's tape on orange wood
+    ((150, 150, 150), (40, 200, 220)),  # yellow line on concrete
+])
+def test_tape_of_any_colour_on_any_floor_gives_its_centreline(floor: tuple[int, int, int],
+                                                               tape: tuple[int, int, int]) -> None:
+    image = _vertical_tape(_floor(floor), 160, 16, tape)
+    found = _columns_found(image)
+    assert len(found) == 1 and abs(int(found[0]) - 160) <= 1, found
+
+
+def test_a_step_between_two_floors_is_not_a_line() -> None:
+    image = _floor((60, 60, 60))
+    image[:, 160:] = (220, 220, 220)
+    assert len(_columns_found(image)) == 0
+
+
+def test_a_grout_line_much_thinner_than_tape_is_left_out() -> None:
+    image = _vertical_tape(_floor((200, 205, 210)), 100, 2, (60, 60, 60))
+    image = _vertical_tape(image, 220, 16, (20, 20, 20))
+    found = _columns_found(image)
+    assert len(found) == 1 and abs(int(found[0]) - 220) <= 1, found
+
+
+def test_a_faint_band_below_the_threshold_is_not_a_line() -> None:
+    image = _vertical_tape(_floor((100, 100, 100)), 160, 16, (110, 110, 110))
+    assert len(_columns_found(image)) == 0
+
+
+def test_tape_crossing_the_frame_is_found_down_the_columns() -> None:
+    image = _floor((60, 60, 60))
+    image[190:196, :] = (230, 230, 230)
+    edges = contrast_lines(image[120:], 120, HEIGHT, PARAMS)
+    rows = np.flatnonzero(edges[:, 160]) + 120
+    assert len(rows) == 1 and 191 <= rows[0] <= 194, rows
+
+
+def test_widths_follow_the_perspective_to_the_bottom_row() -> None:
+    widths = tape_widths(120, 120, HEIGHT, PARAMS)
+    horizon = 0.2 * HEIGHT
+    assert widths[-1] == pytest.approx(24.0)
+    assert widths[0] == pytest.approx(24.0 * (120 - horizon) / (HEIGHT - 1 - horizon))
+    flat = tape_widths(120, 120, HEIGHT, PreprocessParams(features="contrast", line_max_width_px=24))
+    assert np.all(flat == 24.0)
+
+
+def test_the_horizon_must_lie_above_the_roi() -> None:
+    with pytest.raises(ValueError, match="horizon_fraction"):
+        PreprocessParams(features="contrast", roi_top_fraction=0.5, horizon_fraction=0.6)
