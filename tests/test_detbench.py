@@ -17,12 +17,14 @@ import pytest
 
 from lanepilot.tools.detbench.closedloop import (
     Case,
+    Stops,
+    classify_stops,
     grid_cases,
     grid_row,
     grid_totals,
     realtime_cases,
     realtime_row,
-    stale_stops,
+    sim_stalls,
 )
 from lanepilot.tools.detbench.real import check_for
 from lanepilot.tools.detbench.simsets import sim_row
@@ -150,22 +152,35 @@ def test_realtime_rows_need_no_stale_stop() -> None:
     case = Case("default", "grand-tour", 30.0, clock="realtime")
     assert realtime_row(case, _run(both_lanes_measured_frames=10)).mark == PASS, "both lanes is not judged here"
     assert realtime_row(case, _run(stale_stops_from_records=1)).mark == FAIL
+    after_stall = _run(stops_from_records={"after_sim_stall": 2, "watchdog": 1}, sim_stalls=3)
+    assert realtime_row(case, after_stall).mark == PASS, "a late world's stops are shown, not judged"
 
 
-def _record(on: bool, value: int | None = 60, stop: bool = False, trips: int = 0) -> dict[str, Any]:
-    return {"motors_on": on, "value": value, "stop": stop, "watchdog_trips": trips}
+def _record(t: float, on: bool, value: int | None = 60, stop: bool = False, trips: int = 0) -> dict[str, Any]:
+    return {"t_s": t, "motors_on": on, "value": value, "stop": stop, "watchdog_trips": trips}
 
 
-def test_stale_stops_are_motor_stops_that_neither_tracking_nor_the_watchdog_explains() -> None:
-    start = [_record(False, None)] * 3 + [_record(True)] * 10
-    assert stale_stops(start) == 0, "before the car starts nothing counts"
-    unexplained = start + [_record(False)] * 2 + [_record(True)] * 10
-    assert stale_stops(unexplained) == 1
-    tracking = start + [_record(True, 0, True)] + [_record(False, 0, True)] * 3 + [_record(True)] * 10
-    assert stale_stops(tracking) == 0, "tracking's own stop"
-    watchdog = start + [_record(False, trips=1)] * 2 + [_record(True, trips=1)] * 10
-    assert stale_stops(watchdog) == 0, "a watchdog trip is not the serial stage's stale stop"
-    assert stale_stops(unexplained + unexplained[3:]) == 2
+def _records(*spans: tuple[int, dict[str, Any]], period: float = 0.1) -> list[dict[str, Any]]:
+    """Frames one period apart, from (count, fields) spans."""
+    fields = [f for count, f in spans for _ in range(count)]
+    return [_record(period * (i + 1), **f) for i, f in enumerate(fields)]
+
+
+def test_stops_are_told_apart_by_tracking_the_watchdog_a_late_world_and_staleness() -> None:
+    drive, off = {"on": True}, {"on": False}
+    assert classify_stops(_records((3, {"on": False, "value": None}), (10, drive)), 0.1) == Stops()
+    stale = _records((10, drive), (2, off), (10, drive))
+    assert classify_stops(stale, 0.1) == Stops(stale=1)
+    tracking = _records((10, drive), (1, {"on": True, "value": 0, "stop": True}), (3, {"on": False, "value": 0}),
+                        (10, drive))
+    assert classify_stops(tracking, 0.1) == Stops(tracking=1)
+    watchdog = _records((10, drive), (2, {"on": False, "trips": 1}), (10, {"on": True, "trips": 1}))
+    assert classify_stops(watchdog, 0.1) == Stops(watchdog=1)
+    late = _records((10, drive), (2, off), (10, drive))
+    for r in late[10:]:
+        r["t_s"] += 0.5  # the world rendered frame 11 half a second late
+    assert classify_stops(late, 0.1) == Stops(after_sim_stall=1) and sim_stalls(late, 0.1) == 1
+    assert classify_stops(stale + stale[10:], 0.1).stale == 2
 
 
 def test_the_grid_has_6_fps_full_with_and_without_latency_and_30_fps_laps_of_loops_only() -> None:

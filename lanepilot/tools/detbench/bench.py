@@ -24,6 +24,7 @@ log = logging.getLogger("lanepilot.bench")
 
 EXIT_MISSED = 3
 EXIT_ERROR = 1
+EXIT_INTERRUPTED = 130
 TITLES = {
     "real": "real dev frames",
     "sim-labels": "sim-labelled frames",
@@ -132,6 +133,10 @@ def run_benches(settings: Settings) -> int:
         start = time.monotonic()
         try:
             result = _runner(name)(settings)
+        except KeyboardInterrupt:
+            log.warning("interrupted during %s; the tables hold the benches finished before it", name)
+            write_outputs(settings.out, settings, meta, results)
+            return EXIT_INTERRUPTED
         except Exception as error:  # noqa: BLE001 - one broken bench must not lose the others' tables
             log.exception("bench %s failed", name)
             result = BenchResult(name, TITLES[name], skipped=f"the bench failed: {type(error).__name__}: {error}",

@@ -36,7 +36,9 @@ __all__ = [
     "realtime_cases",
     "realtime_row",
     "run_case",
-    "stale_stops",
+    "Stops",
+    "classify_stops",
+    "sim_stalls",
 ]
 
 log = logging.getLogger(__name__)
@@ -44,10 +46,12 @@ log = logging.getLogger(__name__)
 BOTH_LANES_PCT = 90.0
 PIPELINE_STOP_WINDOW = 5
 """Frames before a motors-off stretch in which a stop from tracking explains it (the pipeline's latency)."""
+SIM_STALL_PERIODS = 3.0
+"""Frames further apart than this many periods: the world was late (the serial stage's stale rule)."""
 GRID_COLUMNS = ("world", "track", "case", "completed", "departures", "both lanes measured", "max offset cm",
                 "frames", "wall s")
-REALTIME_COLUMNS = ("world", "track", "case", "completed", "departures", "stale stops", "frames dropped",
-                    "both lanes measured", "max offset cm", "wall s")
+REALTIME_COLUMNS = ("world", "track", "case", "completed", "departures", "stale stops", "stops after a sim stall",
+                    "sim stalls", "watchdog trips", "frames dropped", "both lanes measured", "max offset cm", "wall s")
 STAGE_LOG_LEVEL = "WARNING"
 
 
@@ -111,13 +115,33 @@ def realtime_cases(worlds: Sequence[str], tracks: Sequence[str], quick: bool) ->
             for fps in (6.0, 30.0)]
 
 
-def stale_stops(records: Sequence[dict[str, Any]], window: int = PIPELINE_STOP_WINDOW) -> int:
-    """Motors-off stretches after the start that neither tracking's stop nor the watchdog explains."""
+@dataclass(frozen=True)
+class Stops:
+    """The motors-off stretches of a run after the car started, by cause."""
+
+    tracking: int = 0
+    """Tracking's own stop (lanes lost): a stop value decided for a frame in or just before it."""
+    watchdog: int = 0
+    """The firmware's watchdog: a trip during the stretch."""
+    after_sim_stall: int = 0
+    """Unexplained, right after the world itself was late with a frame (a loaded machine)."""
+    stale: int = 0
+    """Unexplained otherwise: the serial stage's stale-input stop while the camera delivered."""
+
+    def as_dict(self) -> dict[str, int]:
+        return dataclasses.asdict(self)
+
+
+def classify_stops(records: Sequence[dict[str, Any]], period_s: float,
+                   window: int = PIPELINE_STOP_WINDOW) -> Stops:
+    """Count the motors-off stretches after the start by cause (``Stops``).
+
+    The world is late when two frames are more than ``SIM_STALL_PERIODS`` frame periods apart (the
+    serial stage's own staleness rule), within ``window`` frames before the stretch: its input then
+    went stale because the simulated camera stopped, not because the pipeline did."""
     started = next((i for i, r in enumerate(records) if r.get("motors_on")), None)
-    if started is None:
-        return 0
-    count = 0
-    i = started
+    counts = {"tracking": 0, "watchdog": 0, "after_sim_stall": 0, "stale": 0}
+    i = len(records) if started is None else started
     while i < len(records):
         if records[i].get("motors_on"):
             i += 1
@@ -125,14 +149,23 @@ def stale_stops(records: Sequence[dict[str, Any]], window: int = PIPELINE_STOP_W
         end = i
         while end < len(records) and not records[end].get("motors_on"):
             end += 1
-        around = records[max(0, i - window):end]
-        by_pipeline = any(r.get("stop") or r.get("value") == 0 for r in around)
-        trips_before = records[i - 1].get("watchdog_trips", 0) if i > 0 else 0
-        by_watchdog = records[end - 1].get("watchdog_trips", 0) > trips_before
-        if not by_pipeline and not by_watchdog:
-            count += 1
+        first = max(1, i - window)
+        if any(r.get("stop") or r.get("value") == 0 for r in records[first - 1:end]):
+            counts["tracking"] += 1
+        elif records[end - 1].get("watchdog_trips", 0) > records[i - 1].get("watchdog_trips", 0):
+            counts["watchdog"] += 1
+        elif any(records[j]["t_s"] - records[j - 1]["t_s"] > SIM_STALL_PERIODS * period_s for j in range(first, i + 1)):
+            counts["after_sim_stall"] += 1
+        else:
+            counts["stale"] += 1
         i = end
-    return count
+    return Stops(**counts)
+
+
+def sim_stalls(records: Sequence[dict[str, Any]], period_s: float) -> int:
+    """Frames the world rendered more than ``SIM_STALL_PERIODS`` periods after the one before."""
+    return sum(1 for a, b in zip(records, records[1:], strict=False)
+               if b["t_s"] - a["t_s"] > SIM_STALL_PERIODS * period_s)
 
 
 def both_lanes_pct(summary: dict[str, Any]) -> float | None:
@@ -158,14 +191,17 @@ def grid_row(case: Case, summary: dict[str, Any]) -> Row:
 
 
 def realtime_row(case: Case, summary: dict[str, Any]) -> Row:
-    """A real-time run's row: completed, 0 departures, 0 stale stops."""
+    """A real-time run's row: completed, 0 departures, 0 stale stops (those after the world itself was
+    late, the watchdog's and tracking's own stops are shown beside them, not judged)."""
     both = both_lanes_pct(summary)
     stale = summary.get("stale_stops_from_records")
+    stops = summary.get("stops_from_records") or {}
     return Row(
         cells=(case.world, summary.get("track", case.track), case.label, _done(summary),
                str(summary.get("departures", "-")), "-" if stale is None else str(stale),
-               str(summary.get("lost_decisions", "-")), "-" if both is None else f"{both:.0f}%", _cm(summary),
-               f"{summary.get('wall_s', 0):.0f}"),
+               str(stops.get("after_sim_stall", "-")), str(summary.get("sim_stalls", "-")),
+               str(stops.get("watchdog", "-")), str(summary.get("lost_decisions", "-")),
+               "-" if both is None else f"{both:.0f}%", _cm(summary), f"{summary.get('wall_s', 0):.0f}"),
         checks=(_completed(summary), equal("departures", summary.get("departures"), 0),
                 equal("stale stops", stale, 0)),
         data={"case": case.as_dict(), "summary": summary},
@@ -213,11 +249,16 @@ def run_case(case: Case, preset: str | None, camera: str | None, overrides: dict
     base = load_config(None, preset=preset, camera=camera, overrides=overrides)
     options = SimOptions(fps=case.fps, clock=case.clock, latency_frames=case.latency_frames, laps=case.laps,
                          world=world_params(case.world), video=False)
+    load = os.getloadavg()[0]
     result = run_track(load_track(case.track), options, base, out_dir)
     summary = dict(result.summary)
     records = [dataclasses.asdict(r) for r in result.outcome.records]
-    summary["stale_stops_from_records"] = stale_stops(records)
+    stops = classify_stops(records, 1.0 / case.fps)
+    summary["stops_from_records"] = stops.as_dict()
+    summary["stale_stops_from_records"] = stops.stale
+    summary["sim_stalls"] = sim_stalls(records, 1.0 / case.fps)
     summary["launcher_exit"] = result.launcher_exit
+    summary["load_1min"] = round(load, 2)
     summary["serial_timing"] = {k: getattr(base.serial, k) for k in ("keepalive_ms", "stale_periods", "stale_min_ms",
                                                                      "stale_max_ms")}
     return summary
@@ -237,7 +278,10 @@ def run_cases(cases: Sequence[Case], settings: Settings, folder: str, estimate: 
         for i, case in enumerate(cases, 1):
             log.info("%s [%d/%d] %s %s %s (about %.0f s)", folder, i, len(cases), case.world, case.track,
                      case.label, estimate(case))
-            on_done(case, _safe_run(case, settings, target(case)))
+            summary = _safe_run(case, settings, target(case))
+            on_done(case, summary)
+            if summary.get("end") == "interrupted":
+                raise KeyboardInterrupt  # Ctrl-C ends the run in progress; the rest must not start
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
@@ -330,7 +374,10 @@ def run_realtime(settings: Settings, estimate: Callable[[Case], float]) -> Bench
         + (f" (keepalive {timing['keepalive_ms']} ms, stale after {timing['stale_periods']:g} input periods, "
            f"{timing['stale_min_ms']:g}-{timing['stale_max_ms']:g} ms)" if timing else "")
         + ". Stale stops: motors-off stretches in the frame records that no tracking stop or watchdog trip "
-          "explains. Frames dropped: frames whose decision never came.")
+          "explains, while the simulated camera delivered; those right after the world was itself late with a "
+          f"frame (over {SIM_STALL_PERIODS:g} periods between frames: a sim stall, a loaded machine) are shown "
+          "apart and not judged. Frames dropped: frames whose decision never came. Machine load (1 min) at the "
+          "start of each run: " + ", ".join(f"{r.data['summary'].get('load_1min', '-')}" for r in result.rows) + ".")
     if settings.quick:
         result.notes.append("Quick: one lap of the first track at 6 fps, in the first world only.")
     return result
