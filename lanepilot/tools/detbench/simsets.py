@@ -111,7 +111,7 @@ def run_simsets(settings: Settings) -> BenchResult:
         f"Preset {settings.preset_name}; data set {root}; each source (world and camera model) at the camera "
         "profile its source.toml names. The halves are the generator's: even seeds tune, odd seeds report.")
     if settings.quick:
-        result.notes.append(f"Quick: {QUICK_FRAMES} frames over seeds {QUICK_SEEDS} only.")
+        result.notes.append(f"Quick: at least {QUICK_FRAMES} frames, seeds {QUICK_SEEDS} only.")
     return result
 
 
