@@ -52,7 +52,8 @@ def estimate(name: str, settings: Settings) -> float:
     return data_seconds(name, settings.quick)
 
 
-def _runner(name: str) -> Callable[[Settings], BenchResult]:
+def _runner(name: str, checkpoint: Callable[[BenchResult], None]) -> Callable[[Settings], BenchResult]:
+    """The bench's function; the closed-loop ones call ``checkpoint`` with their table after every run."""
     from .plan import case_seconds
 
     if name == "real":
@@ -66,11 +67,11 @@ def _runner(name: str) -> Callable[[Settings], BenchResult]:
     if name == "closed-loop":
         from .closedloop import run_grid
 
-        return lambda s: run_grid(s, case_seconds)
+        return lambda s: run_grid(s, case_seconds, checkpoint)
     if name == "realtime":
         from .closedloop import run_realtime
 
-        return lambda s: run_realtime(s, case_seconds)
+        return lambda s: run_realtime(s, case_seconds, checkpoint)
     if name == "sequence":
         from .sequence import run_sequence
 
@@ -131,8 +132,13 @@ def run_benches(settings: Settings) -> int:
     for i, name in enumerate(settings.only, 1):
         log.info("=== [%d/%d] %s (about %s)", i, len(settings.only), TITLES[name], _duration(estimates[name]))
         start = time.monotonic()
+
+        def checkpoint(partial: BenchResult, start: float = start, name: str = name) -> None:
+            partial.seconds, partial.estimate_s = time.monotonic() - start, estimates[name]
+            write_outputs(settings.out, settings, meta, [*results, partial])
+
         try:
-            result = _runner(name)(settings)
+            result = _runner(name, checkpoint)(settings)
         except KeyboardInterrupt:
             log.warning("interrupted during %s; the tables hold the benches finished before it", name)
             write_outputs(settings.out, settings, meta, results)

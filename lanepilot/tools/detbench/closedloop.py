@@ -336,7 +336,8 @@ def bench_tracks(settings: Settings) -> list[str]:
     return [t.name for t in builtin_tracks()]
 
 
-def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResult:
+def run_grid(settings: Settings, estimate: Callable[[Case], float],
+             checkpoint: Callable[[BenchResult], None] | None = None) -> BenchResult:
     worlds = world_names(settings.worlds)
     result = BenchResult("closed-loop", "Closed loop, lockstep grid (every world)", GRID_COLUMNS, label_cells=3)
     cases = grid_cases(worlds, bench_tracks(settings), settings.quick)
@@ -344,6 +345,8 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResu
     def done(case: Case, summary: dict[str, Any]) -> None:
         _log_row("closed-loop", case, summary)
         result.add(grid_row(case, summary))
+        if checkpoint is not None:
+            checkpoint(result)
 
     run_cases(cases, settings, "closed-loop", estimate, done)
     result.notes += ["Totals:", "", *grid_totals(result.rows), ""]
@@ -356,7 +359,8 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float]) -> BenchResu
     return result
 
 
-def run_realtime(settings: Settings, estimate: Callable[[Case], float]) -> BenchResult:
+def run_realtime(settings: Settings, estimate: Callable[[Case], float],
+             checkpoint: Callable[[BenchResult], None] | None = None) -> BenchResult:
     worlds = world_names(settings.worlds)
     result = BenchResult("realtime", "Closed loop, real-time cases (each world's hardest track)", REALTIME_COLUMNS,
                          label_cells=3)
@@ -365,6 +369,8 @@ def run_realtime(settings: Settings, estimate: Callable[[Case], float]) -> Bench
     def done(case: Case, summary: dict[str, Any]) -> None:
         _log_row("realtime", case, summary)
         result.add(realtime_row(case, summary))
+        if checkpoint is not None:
+            checkpoint(result)
 
     run_cases(cases, settings, "realtime", estimate, done)
     timing = next((r.data["summary"].get("serial_timing") for r in result.rows if "serial_timing" in
