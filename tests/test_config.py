@@ -15,8 +15,18 @@ def _write(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_defaults_are_the_paper_preset() -> None:
+def test_the_default_is_the_lanepilot_detector_on_a_small_car() -> None:
     config = load_config()
+    assert (config.preset, config.camera) == ("lanepilot", "smallcar")
+    assert config.preprocess.features == "contrast" and config.hough.lane_model == "curve"
+    assert config.preprocess.horizon_fraction == config.hough.horizon_fraction
+    assert config.serial.protocol == "framed" and config.bus.topology == "peer"
+
+
+def test_the_paper_preset_is_one_flag_away_with_its_own_camera() -> None:
+    config = load_config(preset="paper")
+    assert (config.preset, config.camera) == ("paper", "paper")
+    assert config.preprocess.features == "canny"
     assert (config.capture.width, config.capture.height) == (320, 240)
     assert config.preprocess.roi_top_fraction == 0.5
     assert config.hough.left_band_deg == (-50.0, -25.0) and config.hough.right_band_deg == (25.0, 55.0)

@@ -28,7 +28,7 @@ from lanepilot.base.schema.tracking import SMOOTHINGS, TrackingParams
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 PRESETS_DIR = PACKAGE_DIR / "presets"
 CAMERAS_DIR = PACKAGE_DIR / "cameras"
-DEFAULT_PRESET = "paper"
+DEFAULT_PRESET = "lanepilot"
 """The algorithm values `lanepilot run` and `lanepilot sim` use without --preset."""
 DEFAULT_CAMERA = "paper"
 """The camera profile used when neither --camera, the config file nor the preset names one."""

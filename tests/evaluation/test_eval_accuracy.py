@@ -76,7 +76,7 @@ def test_lateral_error_is_recorded_for_every_both_lane_frame(runs: dict) -> None
 
 def test_paper_pipeline_as_it_is(lane_data: Path) -> None:
     frames = discover(lane_data, image_size)
-    runs = {r.source: r for r in run_sources(frames, lambda s: ("paper", load_config(None)))}
+    runs = {r.source: r for r in run_sources(frames, lambda s: ("paper", load_config(None, preset="paper")))}
     for source, (k, n) in PAPER_BOTH.items():
         both = runs[source].summary.both
         assert (both.k, both.n) == (k, n), f"paper preset on {source}: {both.k}/{both.n}"

@@ -20,7 +20,7 @@ from lanepilot.stages.capture.source import resize_to
 from lanepilot.stages.hough.core import detect_lanes
 from lanepilot.stages.preprocess.core import preprocess
 
-CONFIG = load_config()
+CONFIG = load_config(preset="paper")
 ROI_TOP = 120
 LEFT_BAND = CONFIG.hough.left_band_deg
 RIGHT_BAND = CONFIG.hough.right_band_deg
