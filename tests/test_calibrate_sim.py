@@ -7,6 +7,7 @@ be checked against the truth, and the profile it writes must let the detector fi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -19,7 +20,7 @@ import pytest
 from lanepilot.base.config import load_config
 from lanepilot.sim.trackfile import load_track
 from lanepilot.sim.world import World, WorldParams
-from lanepilot.tools.camerafit import choose_features, fit_camera
+from lanepilot.tools.camerafit import FEATURE_CHOICES, FLOOR_FREE, choose_features, fit_camera
 from lanepilot.tools.evaluation.detector import Detector
 
 STRAIGHT = Path(__file__).parent / "sim" / "tracks" / "straight.toml"
@@ -125,8 +126,22 @@ def test_calibration_picks_the_feature_map_of_the_floor(world_name: str, feature
     for i, (x, y, yaw) in enumerate(POSES):
         world.place(x, y, math.radians(yaw))
         frames.append(cv2.resize(world.render(i), WORKING, interpolation=cv2.INTER_AREA))
-    choice, fit = choose_features(load_config(preset="lanepilot", camera="paper"), frames)
+    config = load_config(preset="lanepilot", camera="paper")
+    lane, _ = _truth_widths(world)
+    # Of the floor-dependent maps, the one that suits the floor's tape wins.
+    floor_maps = tuple(c for c in FEATURE_CHOICES if c != FLOOR_FREE)
+    choice, fit = choose_features(config, frames, floor_maps)
     assert choice == features
     assert fit is not None and fit.horizon_row == pytest.approx(_truth_horizon(world), abs=2.5)
-    lane, _ = _truth_widths(world)
     assert fit.lane_width_px == pytest.approx(lane, rel=0.03)
+    # With the floor-free contrast map among them, it is preferred: it finds these tapes as well, on every
+    # floor; the geometry stays the floor map's, which found them in as many frames.
+    floor_fit = fit
+    choice, fit = choose_features(config, frames)
+    assert choice == FLOOR_FREE
+    assert fit == floor_fit
+    contrast = fit_camera(dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess,
+                                                                                     **FLOOR_FREE)), frames)
+    assert contrast is not None and contrast.frames_found == len(frames)
+    assert contrast.horizon_row == pytest.approx(_truth_horizon(world), abs=3.5)
+    assert contrast.lane_width_px == pytest.approx(lane, rel=0.03)

@@ -101,8 +101,11 @@ class Suggestion:
                 config.preprocess.line_min_width_px, int(math.ceil(TAPE_SLACK * fit.tape_width_px)))
         reach = CAR_VP_REACH if self.car else ROAD_VP_REACH
         vx = fit.vanishing_x / width
+        horizon = round(fit.horizon_row / (fit.height - 1), 3)
+        # The contrast map's perspective: tape narrows to nothing at the same horizon (above the ROI's top).
+        profile["preprocess"]["horizon_fraction"] = horizon
         profile["hough"].update({
-            "horizon_fraction": round(fit.horizon_row / (fit.height - 1), 3),
+            "horizon_fraction": horizon,
             "lane_width_range": [round((1 - LANE_WIDTH_SLACK) * lane, 3), round((1 + LANE_WIDTH_SLACK) * lane, 3)],
             "vp_range": [round(vx - reach, 2), round(vx + reach, 2)],
             "curve_max_bow": CAR_MAX_BOW if self.car else ROAD_MAX_BOW,
@@ -120,6 +123,7 @@ def with_fit(result: Suggestion, fit: CameraFit | None, car: bool, margin: float
                                    "horizon, lane and tape widths are not measured",))
     bottom = fit.height - 1
     roi = round((fit.horizon_row + ROI_LANE_SHARE * (bottom - fit.horizon_row)) / fit.height, 2)
+    roi = max(roi, round(fit.horizon_row / bottom + 0.01, 2))  # the horizon lies above the ROI's top
     left, right = result.left_band_deg, result.right_band_deg
     if car:
         wide = CAR_MARGIN_DEG - margin
@@ -209,29 +213,55 @@ def collect(config: AppConfig, source: str, frames: int) -> tuple[np.ndarray, li
     """Segments from the first ``frames`` frames (as ``collect_segments``) and those frames at the working size."""
     from lanepilot.stages.capture.source import SourceError, resize_to
     from lanepilot.stages.capture.sources import open_source
-    from lanepilot.stages.hough.core import detect_lanes
-    from lanepilot.stages.preprocess.core import Preprocessor
 
-    pre = Preprocessor(dataclasses.replace(config.preprocess, roi_top_width_fraction=1.0,
-                                           roi_bottom_width_fraction=1.0))
-    hough = dataclasses.replace(config.hough, left_band_deg=WIDE_LEFT, right_band_deg=WIDE_RIGHT)
     try:
         opened = open_source(source, seed=config.capture.seed)
     except SourceError as error:
         raise ConfigError(str(error)) from None
-    found: list[np.ndarray] = []
     images: list[np.ndarray] = []
     with opened:
         for _ in range(frames):
             shot = opened.read()
             if shot is None:
                 break
-            image = resize_to(shot.image, config.capture.width, config.capture.height)
-            images.append(image)
-            found.append(np.asarray(detect_lanes(pre(image), hough).segments).reshape(-1, 4))
+            images.append(resize_to(shot.image, config.capture.width, config.capture.height))
     if not images:
         raise ConfigError(f"{source}: no frame to calibrate on")
-    return (np.concatenate(found) if found else np.empty((0, 4), int)), images
+    return segments_of(config, images), images
+
+
+def segments_of(config: AppConfig, images: list[np.ndarray]) -> np.ndarray:
+    """Every frame's Hough segments (N, 4): the ROI's rows at full width, wide bands."""
+    from lanepilot.stages.hough.core import detect_lanes
+    from lanepilot.stages.preprocess.core import Preprocessor
+
+    pre = Preprocessor(dataclasses.replace(config.preprocess, roi_top_width_fraction=1.0,
+                                           roi_bottom_width_fraction=1.0))
+    hough = dataclasses.replace(config.hough, left_band_deg=WIDE_LEFT, right_band_deg=WIDE_RIGHT)
+    found = [np.asarray(detect_lanes(pre(image), hough).segments).reshape(-1, 4) for image in images]
+    return np.concatenate(found) if found else np.empty((0, 4), int)
+
+
+def calibrate_images(config: AppConfig, images: list[np.ndarray], segments: np.ndarray, *, car: bool,
+                     margin: float = 5.0, auto_features: bool = True) -> tuple[Suggestion, np.ndarray]:
+    """The whole measurement on frames at the working size: bands, ROI and (on a straight) the camera fit.
+
+    ``segments`` are the frames' segments with the config's feature map. Once the camera is measured,
+    the bands are taken from the segments of the map and tape width the profile will use (a map made
+    for thin road paint finds little of a small car's wide tape); those segments are returned too.
+    """
+    from lanepilot.tools.camerafit import with_perspective
+
+    features = None
+    if auto_features:
+        features, fit = choose_features(config, images)
+    else:
+        fit = fit_camera(config, images)
+    if fit is not None:
+        chosen = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **(features or {})))
+        segments = segments_of(with_perspective(chosen, fit), images)
+    result = suggest(segments, images[-1].shape[0], config, margin)
+    return dataclasses.replace(with_fit(result, fit, car, margin), features=features), segments
 
 
 def _wedge(foot: tuple[float, float], band: tuple[float, float], length: float, upward_left: bool) -> np.ndarray:
@@ -269,7 +299,7 @@ def overlay(image: np.ndarray, segments: np.ndarray, result: Suggestion, config:
     return out
 
 
-def _toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
+def toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
     from lanepilot.tools.params import toml_value
 
     lines = [f"# Camera profile from `lanepilot calibrate {source}`: {result.n_left} left and {result.n_right} right",
@@ -294,13 +324,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     segments, images = collect(config, args.image, args.samples)
     image = images[-1]
-    result = suggest(segments, image.shape[0], config, args.margin)
-    features = None
-    if args.features == "auto":
-        features, fit = choose_features(config, images)
-    else:
-        fit = fit_camera(config, images)
-    result = dataclasses.replace(with_fit(result, fit, args.car, args.margin), features=features)
+    result, segments = calibrate_images(config, images, segments, car=args.car, margin=args.margin,
+                                        auto_features=args.features == "auto")
     cv2.imwrite(str(args.out), overlay(image, segments, result, config))
     sys.stdout.write(
         f"{len(segments)} segments ({result.n_left} left, {result.n_right} right) on {args.image}\n"
@@ -320,7 +345,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     for note in result.notes:
         sys.stdout.write(f"note: {note}\n")
     if args.write_profile is not None:
-        args.write_profile.write_text(_toml_profile(result, config, args.image))
+        args.write_profile.write_text(toml_profile(result, config, args.image))
         sys.stdout.write(f"camera profile written to {args.write_profile} (use --camera {args.write_profile})\n")
     if args.save:
         if args.config is None:
@@ -340,8 +365,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--samples", type=int, default=10, help="frames of a video or camera to collect segments from")
     cal.add_argument("--margin", type=float, default=5.0, help="degrees added on each side of a band")
     cal.add_argument("--features", choices=("auto", "config"), default="auto",
-                     help="auto: try tape lighter, darker or another colour than the floor and keep the map "
-                     "that finds the straight's lines best; config: the preset's and camera profile's")
+                     help="auto: try tape lighter, darker or another colour than the floor, and contrast (any "
+                     "tape on any floor, preferred when it does as well), and keep the map that finds the "
+                     "straight's lines best; config: the preset's and camera profile's")
     cal.add_argument("--car", action="store_true",
                      help="a small car's camera over a taped track with tight turns (wide bands, curves)")
     cal.add_argument("--write-profile", type=Path, metavar="FILE.toml", help="save the result as a camera profile")

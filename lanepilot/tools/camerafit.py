@@ -26,14 +26,19 @@ from lanepilot.base.config import AppConfig
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FEATURE_CHOICES", "CameraFit", "FrameLines", "choose_features", "fit_camera", "frame_lines"]
+__all__ = ["FEATURE_CHOICES", "FLOOR_FREE", "CameraFit", "FrameLines", "choose_features", "fit_camera", "frame_lines",
+           "with_perspective"]
 
 FEATURE_CHOICES: tuple[dict[str, str], ...] = (
     {"features": "ridge", "ridge_polarity": "bright"},
     {"features": "ridge", "ridge_polarity": "dark"},
     {"features": "color"},
+    {"features": "contrast"},
 )
-"""The feature maps calibration tries: tape lighter than the floor, darker, or of another colour."""
+"""The feature maps calibration tries: tape lighter than the floor, darker, of another colour, or any
+band unlike the floor on both sides (``contrast``: preferred when it does as well, as it holds for any
+floor and tape)."""
+FLOOR_FREE = {"features": "contrast"}
 
 # Generous settings for finding the lines before anything is known about the camera.
 _WIDE = (15.0, 85.0)  # |angle| of a lane line seen from a forward camera, degrees
@@ -102,12 +107,15 @@ class CameraFit:
     right_angle_deg: float
     frames: int
     frames_used: int
+    frames_found: int = 0
+    """Frames whose two lines were found and cross (``frames_used`` of them agree on the horizon)."""
     horizon_spread: float = 0.0
     """Robust spread (1.4826 MAD) of the frames' vanishing-point rows, px: how well the frames agree."""
 
 
 def _features(config: AppConfig, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """The thinned feature map (with room for a wide tape), the colour mask (colour features) and grey."""
+    """The thinned feature map (with room for a wide tape), the colour mask (colour features) and the
+    image the tape's runs are read from: grey, or Lab for the ``contrast`` map (tape of any colour)."""
     from lanepilot.stages.preprocess import core
 
     params = dataclasses.replace(
@@ -115,6 +123,8 @@ def _features(config: AppConfig, image: np.ndarray) -> tuple[np.ndarray, np.ndar
         line_max_width_px=max(config.preprocess.line_max_width_px, image.shape[1] // 6))
     edges = core.Preprocessor(params)(image)
     colour = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
+    if params.features == "contrast":
+        return edges, None, cv2.cvtColor(colour, cv2.COLOR_BGR2LAB)
     gray = cv2.cvtColor(colour, cv2.COLOR_BGR2GRAY)
     mask = core.color_mask(colour, params) if params.features == "color" else None
     return edges, mask, gray
@@ -131,6 +141,20 @@ def _half_contrast_mask(gray_row: np.ndarray, x: float, dark: bool) -> np.ndarra
     if peak - floor < 8:
         return np.zeros(g.size, bool)
     return g >= (peak + floor) / 2
+
+
+def _half_distance_mask(lab_row: np.ndarray, x: float) -> np.ndarray:
+    """Pixels of a row (Lab) nearer the line's colour than the floor's (the row's median), by L1 distance:
+    the half-contrast rule for tape that may be lighter, darker or only of another hue."""
+    lab = lab_row.astype(np.int16)
+    xi = int(round(min(max(x, 0), lab.shape[0] - 1)))
+    floor = np.median(lab, axis=0)
+    distance = np.abs(lab - floor).sum(axis=1)
+    near = distance[max(0, xi - 2): xi + 3]
+    peak = lab[max(0, xi - 2) + int(np.argmax(near))]
+    if near.max() < 8:
+        return np.zeros(lab.shape[0], bool)
+    return np.abs(lab - peak).sum(axis=1) < distance
 
 def _side_lines(x_bottom: np.ndarray, x_mid: np.ndarray, length: np.ndarray, tol: float, centre: float,
                 left: bool) -> list[tuple[float, float]]:
@@ -173,6 +197,7 @@ def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
     height, width = image.shape[:2]
     edges, mask, gray = _features(config, image)
     dark = config.preprocess.ridge_polarity == "dark"
+    lab = config.preprocess.features == "contrast"
     raw = cv2.HoughLinesP(edges, _HOUGH["rho"], _HOUGH["theta"], int(_HOUGH["threshold"]),
                           minLineLength=_HOUGH["min_length"], maxLineGap=_HOUGH["max_gap"])
     if raw is None:
@@ -197,7 +222,12 @@ def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
         found = {}
         for row in range(first_row, height, _TAPE_ROW_STEP):
             x = xb + (xm - xb) * (bottom - row) / (bottom - mid)
-            row_mask = mask[row] if mask is not None else _half_contrast_mask(gray[row], x, dark)
+            if mask is not None:
+                row_mask = mask[row]
+            elif lab:
+                row_mask = _half_distance_mask(gray[row], x)
+            else:
+                row_mask = _half_contrast_mask(gray[row], x, dark)
             run = _run_width(row_mask, x)
             if run is not None:
                 found[row] = run
@@ -267,27 +297,78 @@ def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | N
         # than it is lengthened, so short runs are the noise.
         tape_width_px=float(np.percentile(tapes, _TAPE_QUANTILE)) if tapes else None,
         left_angle_deg=float(np.median(angles[:, 0])), right_angle_deg=float(np.median(angles[:, 1])),
-        frames=total, frames_used=len(good),
+        frames=total, frames_used=len(good), frames_found=len(found),
         horizon_spread=1.4826 * float(np.median(np.abs(vps[:, 1] - horizon))),
     )
 
 
-def choose_features(config: AppConfig, images: list[np.ndarray]) -> tuple[dict[str, str], CameraFit | None]:
-    """The feature map (of ``FEATURE_CHOICES``) that finds the straight's two lines best, and its fit.
+def with_perspective(config: AppConfig, fit: CameraFit) -> AppConfig:
+    """The config with the fit's horizon and tape width as the ``contrast`` map's perspective.
+
+    Before a fit the map looks for one tape width on every row; with the horizon it narrows the
+    widths it accepts towards it, as the detector will run it. The ROI's top is moved below the
+    horizon if it lay above it (the schema's rule).
+    """
+    horizon = round(fit.horizon_row / (fit.height - 1), 3)
+    pre = config.preprocess
+    changes: dict[str, object] = {"horizon_fraction": horizon,
+                                  "roi_top_fraction": max(pre.roi_top_fraction, round(horizon + 0.02, 3))}
+    if fit.tape_width_px is not None:
+        changes["line_max_width_px"] = max(pre.line_min_width_px, int(math.ceil(fit.tape_width_px)))
+    return dataclasses.replace(config, preprocess=dataclasses.replace(pre, **changes))
+
+
+def _fit_with(config: AppConfig, choice: dict[str, str], images: list[np.ndarray]) -> tuple[CameraFit | None, float]:
+    """The fit with one feature map, and the share of frames whose lines it found.
+
+    The ``contrast`` map is first fitted looking for one tape width on every row (nothing is known
+    yet); its share is the smaller of that and a second pass with the fit's own perspective, as the
+    detector will run it, so it is chosen only if it finds the lines both ways. The geometry is the
+    first pass's: the perspective is derived from it and must not feed back into it.
+    """
+    trial = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **choice))
+    fit = fit_camera(trial, images)
+    if fit is None:
+        return None, 0.0
+    share = fit.frames_found / max(1, fit.frames)
+    if choice == FLOOR_FREE:
+        again = fit_camera(with_perspective(trial, fit), images)
+        share = 0.0 if again is None else min(share, again.frames_found / max(1, again.frames))
+    return fit, share
+
+
+def _key(fit: CameraFit | None) -> tuple[float, float]:
+    return (-1.0, 0.0) if fit is None else (fit.frames_used / max(1, fit.frames), -fit.horizon_spread)
+
+
+def choose_features(config: AppConfig, images: list[np.ndarray],
+                    choices: tuple[dict[str, str], ...] = FEATURE_CHOICES) -> tuple[dict[str, str], CameraFit | None]:
+    """The feature map (of ``choices``) that finds the straight's two lines best, and its fit.
 
     Whether the tape is lighter than the floor, darker, or only of another colour is the track's, not
     the camera's, and a wrong guess finds nothing (or the floor between two dark lines): each map is
     tried on the same frames, and the one whose lines are found, and meet at one horizon, in the most
-    frames wins (ties: the steadier horizon).
+    frames wins (ties: the steadier horizon). The ``contrast`` map wins whenever it finds the lines in
+    as many frames as the best of the others: it does not depend on the floor, so the profile still
+    holds when the car is moved to another one. Its fit is then the floor map's if that did as well.
     """
-    best: tuple[dict[str, str], CameraFit | None] = (FEATURE_CHOICES[0], None)
-    best_key = (-1.0, 0.0)
-    for choice in FEATURE_CHOICES:
-        trial = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **choice))
-        fit = fit_camera(trial, images)
-        key = (-1.0, 0.0) if fit is None else (fit.frames_used / max(1, fit.frames), -fit.horizon_spread)
+    best: tuple[dict[str, str], CameraFit | None] = (choices[0], None)
+    best_key, best_found = (-1.0, 0.0), 0.0
+    floor_free: tuple[dict[str, str], CameraFit | None, float] | None = None
+    for choice in choices:
+        fit, found = _fit_with(config, choice, images)
         log.info("features %s: %s", choice, "no lines" if fit is None else
-                 f"{fit.frames_used}/{fit.frames} frames, horizon spread {fit.horizon_spread:.1f} px")
-        if key > best_key:
-            best, best_key = (choice, fit), key
+                 f"{fit.frames_used}/{fit.frames} frames agree ({found:.0%} found), horizon spread "
+                 f"{fit.horizon_spread:.1f} px")
+        if choice == FLOOR_FREE:
+            floor_free = (choice, fit, found)
+        elif _key(fit) > best_key:
+            best, best_key, best_found = (choice, fit), _key(fit), found
+    if floor_free is not None and floor_free[1] is not None and floor_free[2] >= best_found:
+        # The geometry stays the floor map's when that found the lines in as many frames: before the
+        # horizon is known the contrast map keeps one tape width on every row, and on the simulator's
+        # straights its lines meet 1-3 px above the true horizon, the floor maps' within 1 px.
+        if best[1] is not None and best_found >= floor_free[2]:
+            return floor_free[0], best[1]
+        return floor_free[0], floor_free[1]
     return best
