@@ -237,7 +237,9 @@ def segments_of(config: AppConfig, images: list[np.ndarray]) -> np.ndarray:
 
     pre = Preprocessor(dataclasses.replace(config.preprocess, roi_top_width_fraction=1.0,
                                            roi_bottom_width_fraction=1.0))
-    hough = dataclasses.replace(config.hough, left_band_deg=WIDE_LEFT, right_band_deg=WIDE_RIGHT)
+    # The "average" selection returns every HoughLinesP segment; "vp" voting returns only its chords.
+    hough = dataclasses.replace(config.hough, left_band_deg=WIDE_LEFT, right_band_deg=WIDE_RIGHT,
+                                method="probabilistic", selection="average")
     found = [np.asarray(detect_lanes(pre(image), hough).segments).reshape(-1, 4) for image in images]
     return np.concatenate(found) if found else np.empty((0, 4), int)
 
