@@ -19,9 +19,11 @@ FILE.toml``); ``--config FILE --save`` writes it into a config file instead.
 On frames of a straight stretch (a short video or an image folder: ``--samples`` of them) it also
 measures the camera itself (``camerafit``): the horizon from the two lines' vanishing point, the lane's
 width and the tape's width at the bottom row, and (``--features auto``) which feature map finds the
-tape on this floor (lighter, darker, or another colour than it). The profile then holds everything the lane-pair search
+tape on this floor (lighter, darker, or another colour than it; ``contrast``, any tape on any floor,
+is preferred when it finds the lines as well). The profile then holds everything the lane-pair search
 needs to know about the camera (``horizon_fraction``, ``lane_width_range``, ``line_max_width_px``, the
-ROI), so a new car needs no hand-tuning. ``--car`` says the camera is a small car's over a taped
+ROI), and the same horizon as ``[preprocess] horizon_fraction``, where the contrast map's tape widths
+narrow to nothing, so a new car needs no hand-tuning. ``--car`` says the camera is a small car's over a taped
 track with tight turns: the bands are widened to follow the tape through them, the vanishing point
 may lie beside the frame and the two lines need not share one, and lanes may bend (``curve_max_bow``).
 """
