@@ -25,6 +25,8 @@ log = logging.getLogger("lanepilot.bench")
 EXIT_MISSED = 3
 EXIT_ERROR = 1
 EXIT_INTERRUPTED = 130
+SCORE_LABELS_S = 40.0
+"""Scoring a sim-labelled data set of 2,400 frames that is already written (``--labels``)."""
 TITLES = {
     "real": "real dev frames",
     "sim-labels": "sim-labelled frames",
@@ -49,6 +51,8 @@ def estimate(name: str, settings: Settings) -> float:
 
     if name in ("closed-loop", "realtime"):
         return sum(case_seconds(c) for c in _cases(name, settings))
+    if name == "sim-labels" and settings.labels is not None:
+        return SCORE_LABELS_S  # a data set already written: scoring only
     return data_seconds(name, settings.quick)
 
 
