@@ -77,7 +77,7 @@ def test_a_data_set_is_source_folders_with_their_camera_profile(dataset: tuple[P
     for frame in frames:
         image = cv2.imread(str(frame.image))
         assert image is not None and image.shape == (240, 320, 3), "the working size, as capture gets it"
-        assert [r.y for r in frame.rows] == [216, 180]
+        assert [r.y for r in frame.rows] == [156, 126], "30 % and 5 % down the smallcar profile's ROI (rows 120..239)"
     records = [json.loads(line) for line in (folders[0] / "ego_lanes.jsonl").read_text().splitlines()]
     assert [r["track"] for r in records] == ["oval", "oval", "hairpins", "hairpins"], "clusters of 2, track by track"
     for a, b in (records[:2], records[2:]):
@@ -106,8 +106,7 @@ def test_eval_reads_the_folder_with_the_profile_it_names(dataset: tuple[Path, di
     mixed.mkdir()
     (mixed / "sim").symlink_to(out, target_is_directory=True)
     (mixed / "road.lines.txt").write_text("")
-    with pytest.raises(ConfigError, match="give --camera"):
-        own_camera("auto", mixed)
+    assert own_camera("auto", mixed) == "auto", "mixed folders: each source read with its own profile"
     args = build_parser().parse_args(["eval", str(out), "--preset", "robust", "--out", str(tmp_path / "eval"),
                                       "--no-track"])
     assert args.func(args) == 0

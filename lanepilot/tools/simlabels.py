@@ -73,15 +73,31 @@ def pose_rng(spec: SetSpec) -> Any:
     return np.random.default_rng([spec.seed, zlib.crc32(spec.world.encode()), zlib.crc32(spec.camera.encode())])
 
 
+def rows_in_roi(profile: str) -> tuple[float, float]:
+    """Scoring rows inside a camera profile's ROI, where that camera sees the tapes: 30 % and 5 % of the
+    way down from the ROI's top (the row the car's position is measured on), lower first.
+
+    The shared README's rows (0.9 and 0.75 of the height) suit a dashcam; a small car's low camera
+    sees a 50 cm lane's tapes leave the frame's sides well above them.
+    """
+    from lanepilot.base.config import load_config
+
+    top = load_config(camera=profile).preprocess.roi_top_fraction
+    return round(top + 0.3 * (1.0 - top), 3), round(top + 0.05 * (1.0 - top), 3)
+
+
 def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, heading_deg: float,
-              rows: tuple[float, ...], progress: Any, cluster: int = CLUSTER, first: int = 0) -> dict[str, Any]:
+              rows: tuple[float, ...] | None, progress: Any, cluster: int = CLUSTER, first: int = 0
+              ) -> dict[str, Any]:
     """Render and label one (world, camera, seed) set; returns its counts. Its clusters take the tracks
-    in turn from the ``first``-th on, so sets too small to visit every track share them out."""
+    in turn from the ``first``-th on, so sets too small to visit every track share them out. ``rows``
+    None: the rows inside the camera profile's ROI (``rows_in_roi``)."""
     from lanepilot.sim.labels import place
     from lanepilot.sim.world import World
 
     from .labelwriter import SetInfo, SetWriter
 
+    rows = rows or rows_in_roi(camera_profile(spec.camera))
     info = SetInfo(name=source_name(spec.world, spec.camera), profile=camera_profile(spec.camera),
                    world=spec.world, camera=spec.camera, seed=spec.seed, split=split_of(spec.seed), mode="poses",
                    tracks=tuple(t.name for t in tracks), rows=rows,
@@ -135,6 +151,16 @@ class Progress:
         return self.done / elapsed if elapsed > 0 else 0.0
 
 
+def _rows(text: str) -> tuple[float, ...]:
+    try:
+        rows = tuple(float(r) for r in text.split(","))
+    except ValueError:
+        raise ConfigError(f"--rows: expected comma-separated fractions, got {text!r}") from None
+    if not rows or not all(0.0 < r < 1.0 for r in rows) or list(rows) != sorted(rows, reverse=True):
+        raise ConfigError(f"--rows: expected fractions in (0, 1), lower rows first, got {text!r}")
+    return rows
+
+
 def plan(frames: int, worlds: list[str], cameras: list[str], seeds: list[int]) -> list[SetSpec]:
     """Every (world, camera, seed) set, each with the same number of frames (at least ``frames`` in all)."""
     n_sets = len(worlds) * len(cameras) * len(seeds)
@@ -146,9 +172,6 @@ def generate(out: Path, specs: list[SetSpec], tracks: list[Any], *, lateral_m: f
              heading_deg: float = HEADING_DEG, rows: tuple[float, ...] | None = None,
              cluster: int = CLUSTER) -> dict[str, Any]:
     """Write every set below ``out`` and ``out/dataset.toml``; returns the summary."""
-    from lanepilot.sim.labels import ROW_FRACTIONS
-
-    rows = rows or ROW_FRACTIONS
     progress = Progress(sum(s.frames for s in specs))
     sets = []
     for spec in specs:
@@ -192,8 +215,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tracks", help="comma-separated built-in tracks (default: every built-in track)")
     p.add_argument("--lateral", type=float, default=LATERAL_M, metavar="M", help="offsets within +-M (0.08)")
     p.add_argument("--heading", type=float, default=HEADING_DEG, metavar="DEG", help="headings within +-DEG (10)")
-    p.add_argument("--rows", default="0.9,0.75", metavar="FRACTIONS",
-                   help="scoring rows as fractions of the height, lower first (the shared README's 0.9,0.75)")
+    p.add_argument("--rows", default="auto", metavar="FRACTIONS",
+                   help="scoring rows as fractions of the height, lower first; auto (the default): 30%% and 5%% "
+                        "of the way down the camera profile's ROI (the shared README's are 0.9,0.75)")
     p.add_argument("--list", action="store_true", help="list worlds, camera models and their profiles, and exit")
 
 
@@ -223,12 +247,7 @@ def cmd_simlabels(args: argparse.Namespace) -> int:
         raise ConfigError("--seeds needs an even seed (tuning) and an odd one (reporting)")
     if args.frames < 1:
         raise ConfigError("--frames must be >= 1")
-    try:
-        rows = tuple(float(r) for r in args.rows.split(","))
-    except ValueError:
-        raise ConfigError(f"--rows: expected comma-separated fractions, got {args.rows!r}") from None
-    if not rows or not all(0.0 < r < 1.0 for r in rows) or list(rows) != sorted(rows, reverse=True):
-        raise ConfigError(f"--rows: expected fractions in (0, 1), lower rows first, got {args.rows!r}")
+    rows = None if args.rows == "auto" else _rows(args.rows)
     available = {t.name: t for t in builtin_tracks()}
     tracks = [available[n] for n in _names(args.tracks, list(available), "track")]
     specs = plan(args.frames, worlds, cameras, seeds)

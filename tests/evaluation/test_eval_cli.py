@@ -24,7 +24,7 @@ def test_labelled_mode_writes_the_folder(lane_data: Path, tmp_path: Path, capsys
     table = capsys.readouterr().out
     assert "tusimple" in table and "both lanes" in table
     results = json.loads((out / "results.json").read_text())
-    assert results["preset"] == "robust" and results["camera"] == {"tusimple": "tusimple"}
+    assert results["preset"] == "lanepilot" and results["camera"] == {"tusimple": "tusimple"}
     summary = results["summary"]["tusimple"]
     assert summary["frames"] == 10 and summary["both_lanes"]["n"] == 10
     assert 0.0 <= summary["both_lanes"]["low"] <= summary["both_lanes"]["rate"] <= summary["both_lanes"]["high"]

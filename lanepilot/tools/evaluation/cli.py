@@ -12,13 +12,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-from lanepilot.base.config import AppConfig, ConfigError, available, load_config, parse_override
+from lanepilot.base.config import DEFAULT_PRESET, AppConfig, available, load_config, parse_override
 
 __all__ = ["DEFAULT_PRESET", "cmd_eval", "default_data_dir", "register"]
 
 log = logging.getLogger("lanepilot.eval")
 
-DEFAULT_PRESET = "robust"
 DEFAULT_VIDEO_CAMERA = "dashcam"
 
 
@@ -84,7 +83,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 def own_camera(camera: str, root: Path) -> str:
     """The camera profile to read ``root`` with: the user's, else the one its source folders name
-    (``source.toml``, as ``lanepilot simlabels`` writes), else ``auto`` (each known source's own)."""
+    (``source.toml``, as ``lanepilot simlabels`` writes) when they all name one, else ``auto``: each source
+    its own (the folder's, or the known source's default)."""
     from .labels import own_cameras
 
     if camera != "auto" or not root.is_dir():
@@ -94,7 +94,8 @@ def own_camera(camera: str, root: Path) -> str:
         return camera
     named = sorted(set(cameras.values()))
     if len(named) > 1 or plain:
-        raise ConfigError(f"{root}: its sources name different camera profiles ({', '.join(named)})"
-                          + (" or none" if plain else "") + "; give --camera, or score one folder at a time")
+        log.info("%s: each source read with its own camera profile (%s%s)", root, ", ".join(named),
+                 ", or its default" if plain else "")
+        return "auto"
     log.info("%s: camera profile %s, as its source.toml names", root, named[0])
     return named[0]

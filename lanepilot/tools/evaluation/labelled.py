@@ -40,8 +40,11 @@ def run_labelled(
     if not frames:
         raise ConfigError(f"{root}: no labelled frames found")
 
+    named = {f.source: f.camera for f in frames if f.camera}
+
     def configure(source: str) -> tuple[str, AppConfig]:
-        camera = camera_for(source, args.camera)
+        """The user's --camera; with auto, the profile the source's own folder names, else its default."""
+        camera = named[source] if args.camera == "auto" and source in named else camera_for(source, args.camera)
         return camera, config_for(args, camera)
 
     runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance)
