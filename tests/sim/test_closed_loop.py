@@ -60,6 +60,17 @@ def test_ci_track_is_driven_within_the_lane_and_the_same_way_twice(tmp_path: Pat
     assert second["max_offset_cm"] == first["max_offset_cm"]
 
 
+def test_the_default_detector_drives_the_ci_track_on_tiles(tmp_path: Path) -> None:
+    """A realistic world (black tape on tiles whose grout runs beside it), the default detector and camera
+    model: completed, no departure, and the world it ran in is the one asked for."""
+    code, summary, records, err = run_sim(tmp_path, "tiles", "--track", str(TRACKS / "ci-short.toml"),
+                                          "--world", "tiles", "--no-video")
+    assert code == 0, err[-3000:]
+    assert (summary["world"], summary["camera_model"], summary["preset"]) == ("tiles", "pi-v1", "lanepilot")
+    assert summary["completed"] and summary["departures"] == 0, summary
+    assert summary["both_lanes_measured_frames"] > 0.5 * len(records), summary
+
+
 def test_without_steering_the_car_leaves_the_lane(tmp_path: Path) -> None:
     code, summary, records, err = run_sim(tmp_path, "nosteer", "--track", str(TRACKS / "ci-short.toml"),
                                           "--no-steer", "--no-video")
