@@ -45,19 +45,18 @@ def tape_widths(top: int, rows: int, height: int, params: PreprocessParams) -> n
 
 @functools.lru_cache(maxsize=8)
 def _sides(top: int, rows: int, width: int, height: int, params: PreprocessParams) -> tuple[np.ndarray, ...]:
-    """Column indices of the left/right samples and row indices of the upper/lower ones, per pixel."""
+    """``cv2.remap`` maps (x, y pairs, float32) to the left, right, upper and lower samples of every
+    pixel, a row's reach away; and the rows' tape widths."""
     widths = tape_widths(top, rows, height, params)
-    reach = np.round(0.75 * widths + 1).astype(np.intp)
-    cols = np.arange(width, dtype=np.intp)[None, :]
-    left = np.clip(cols - reach[:, None], 0, width - 1)
-    right = np.clip(cols + reach[:, None], 0, width - 1)
-    r = np.arange(rows, dtype=np.intp)[:, None]
-    up = np.broadcast_to(np.clip(r - reach[:, None], 0, rows - 1), (rows, width))
-    down = np.broadcast_to(np.clip(r + reach[:, None], 0, rows - 1), (rows, width))
-    out = (left, right, np.ascontiguousarray(up), np.ascontiguousarray(down), widths)
-    for a in out:
+    reach = np.round(0.75 * widths + 1)[:, None]
+    cols = np.broadcast_to(np.arange(width, dtype=np.float64)[None, :], (rows, width))
+    r = np.broadcast_to(np.arange(rows, dtype=np.float64)[:, None], (rows, width))
+    maps = []
+    for x, y in ((cols - reach, r), (cols + reach, r), (cols, r - reach), (cols, r + reach)):
+        maps += [np.clip(x, 0, width - 1).astype(np.float32), np.clip(y, 0, rows - 1).astype(np.float32)]
+    for a in maps:
         a.flags.writeable = False
-    return out
+    return (*maps, widths)
 
 
 def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold: float) -> np.ndarray:
@@ -66,12 +65,15 @@ def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold
     Per channel the pixel counts by how far it lies outside the range of its two sides: a step (one
     side like the pixel, the other not) counts nothing, a band lighter, darker or of another hue than
     the floor on both sides counts its smaller difference. Glare on one side leaves a tape's hue
-    difference standing.
+    difference standing. Saturating uint8 arithmetic: a difference below 0 is 0.
     """
-    above = np.minimum(lab - first, lab - second)
-    below = np.minimum(first - lab, second - lab)
-    excess = np.maximum(above, 0) + np.maximum(below, 0)
-    return excess.sum(axis=-1) >= threshold
+    above = cv2.min(cv2.subtract(lab, first), cv2.subtract(lab, second))
+    below = cv2.min(cv2.subtract(first, lab), cv2.subtract(second, lab))
+    excess = cv2.transform(cv2.add(above, below), _CHANNEL_SUM)
+    return excess >= threshold
+
+
+_CHANNEL_SUM = np.ones((1, 3), np.float32)
 
 
 def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int) -> np.ndarray:
@@ -98,15 +100,16 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
     if params.blur_kernel > 1:
         colour = cv2.GaussianBlur(colour, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
     lab = cv2.cvtColor(colour, cv2.COLOR_BGR2LAB)
-    floor = cv2.blur(lab, (SIDE_BOX, SIDE_BOX)).astype(np.int16)
-    lab = lab.astype(np.int16)
+    floor = cv2.blur(lab, (SIDE_BOX, SIDE_BOX))
     rows, width = lab.shape[:2]
-    left, right, up, down, widths = _sides(top, rows, width, height, params)
+    lx, ly, rx, ry, ux, uy, dx, dy, widths = _sides(top, rows, width, height, params)
     threshold = params.contrast_min_distance
-    across = _band_mask(lab, np.take_along_axis(floor, left[:, :, None], axis=1),
-                        np.take_along_axis(floor, right[:, :, None], axis=1), threshold)
-    along = _band_mask(lab, np.take_along_axis(floor, up[:, :, None], axis=0),
-                       np.take_along_axis(floor, down[:, :, None], axis=0), threshold)
+
+    def sample(mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+        return cv2.remap(floor, mx, my, cv2.INTER_NEAREST)
+
+    across = _band_mask(lab, sample(lx, ly), sample(rx, ry), threshold)
+    along = _band_mask(lab, sample(ux, uy), sample(dx, dy), threshold)
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
     high = MAX_WIDTH_SHARE * widths + 1
     lines = _run_centres(across, low, high, axis=1)
