@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -79,3 +80,11 @@ def test_widths_follow_the_perspective_to_the_bottom_row() -> None:
 def test_the_horizon_must_lie_above_the_roi() -> None:
     with pytest.raises(ValueError, match="horizon_fraction"):
         PreprocessParams(features="contrast", roi_top_fraction=0.5, horizon_fraction=0.6)
+
+
+def test_a_light_mirrored_in_the_floor_is_a_spot_not_tape() -> None:
+    image = _floor((90, 90, 90))
+    cv2.circle(image, (80, 200), 9, (250, 250, 250), -1)
+    image = _vertical_tape(image, 220, 16, (230, 230, 230))
+    found = _columns_found(image)
+    assert len(found) == 1 and abs(int(found[0]) - 220) <= 1, found

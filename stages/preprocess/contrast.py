@@ -11,7 +11,9 @@ Widths follow the perspective: a tape ``line_max_width_px`` wide at the bottom r
 to nothing at the horizon (``horizon_fraction`` of the height; below 0, no perspective). Each row
 looks ``reach = 0.75 w(y) + 1`` pixels to either side, so the middle half of the tape passes and the
 grout line or crack a fraction of a tape wide is left out by the run width. Columns are searched the
-same way, for tape that runs across the frame in a turn. Pure numpy/OpenCV on the ROI's rows.
+same way, for tape that runs across the frame in a turn. Round parts of the map no longer than two
+tape widths are dropped: a ceiling light mirrored in the floor. Pure
+numpy/OpenCV on the ROI's rows.
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ MAX_WIDTH_SHARE = 1.2
 ALONG_MIN_SHARE = 0.12
 """Down a column, tape that crosses the frame is foreshortened (by height / distance, about a third
 near the car): runs shorter than this share of the row's tape width are grout or seams."""
+ELONGATION = 2.0
+"""A part of the map shorter than this many tape widths (at its middle row) is a spot, not tape..."""
+ROUND = 1.6
+"""... when it is also about as tall as it is wide (its bounding box within this ratio): a spot."""
 SIDE_BOX = 7
 """The floor beside the tape is read as a 7x7 mean, so wood grain and carpet tufts average out."""
 
@@ -76,6 +82,27 @@ def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold
 _CHANNEL_SUM = np.ones((1, 3), np.float32)
 
 
+def _not_glare(mask: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """``mask`` without its glare: connected parts no longer than ``ELONGATION`` tape widths (at their
+    middle row) and about as tall as they are wide (``ROUND``).
+
+    A light's reflection in a glossy floor is a round spot about a tape wide: it passes the band test
+    across and down alike. Tape, even a worn stub of it, is a band: longer than a tape is wide, or at
+    least longer one way than the other.
+    """
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.view(np.uint8), connectivity=8)
+    if count <= 1:
+        return mask
+    w, h = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
+    extent, side = np.maximum(w, h), np.minimum(w, h)
+    middle = np.clip(stats[:, cv2.CC_STAT_TOP] + h // 2, 0, len(widths) - 1)
+    drop = (extent < ELONGATION * widths[middle]) & (extent < ROUND * side)
+    drop[0] = False
+    if not drop.any():
+        return mask
+    return mask & ~drop[labels]
+
+
 def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int) -> np.ndarray:
     """Centres of the runs of ``mask`` along ``axis`` (1: rows, 0: columns) whose length lies in
     [low, high] of the image row the run starts on; runs the map's border cuts are left out."""
@@ -110,6 +137,9 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
 
     across = _band_mask(lab, sample(lx, ly), sample(rx, ry), threshold)
     along = _band_mask(lab, sample(ux, uy), sample(dx, dy), threshold)
+    kept = _not_glare(across | along, widths)
+    across &= kept
+    along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
     high = MAX_WIDTH_SHARE * widths + 1
     lines = _run_centres(across, low, high, axis=1)
