@@ -56,6 +56,10 @@ ROI_BELOW_VP = 0.04
 ROI_LANE_SHARE = 0.4
 """With a measured horizon, the ROI starts where the lane is this share of its width at the bottom row
 (the paper's half-frame ROI, for its camera's horizon near row 40 of 240)."""
+ROI_FRAME_SHARE = 0.6
+"""... or higher, where the lane is this share of the frame's width (the same row for the paper's
+camera): a low or wide camera's tapes leave the frame's sides long before the bottom row, and an ROI
+below where they do holds no tape."""
 LANE_WIDTH_SLACK = 0.2
 """The lane-width range: the measured width at the bottom row, this share either way (the car turned)."""
 TAPE_SLACK = 1.1
@@ -124,7 +128,8 @@ def with_fit(result: Suggestion, fit: CameraFit | None, car: bool, margin: float
                                    "meeting at one horizon in the frame: the "
                                    "horizon, lane and tape widths are not measured",))
     bottom = fit.height - 1
-    roi = round((fit.horizon_row + ROI_LANE_SHARE * (bottom - fit.horizon_row)) / fit.height, 2)
+    share = min(ROI_LANE_SHARE, ROI_FRAME_SHARE * fit.width / fit.lane_width_px)
+    roi = round((fit.horizon_row + share * (bottom - fit.horizon_row)) / fit.height, 2)
     roi = max(roi, round(fit.horizon_row / bottom + 0.01, 2))  # the horizon lies above the ROI's top
     left, right = result.left_band_deg, result.right_band_deg
     if car:

@@ -254,11 +254,31 @@ def frame_lines(config: AppConfig, image: np.ndarray) -> FrameLines | None:
     return FrameLines(left, right, mid, bottom, tuple(tapes))
 
 
+_GUESSED_HORIZONS = (0.1, 0.2, 0.3, 0.4)
+"""The contrast map's perspective needs a horizon: before one is measured, these are tried."""
+
+
 def fit_camera(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | None:
     """Medians over frames of a straight (already at the working size).
 
     None unless at least half the frames show both lines meeting at one horizon inside the frame.
+    The ``contrast`` map with no horizon yet (``horizon_fraction`` < 0) is tried with a few guessed
+    ones (and none) and the fit that most frames agree on is kept: without a perspective, far tape
+    is taken for a spot.
     """
+    frames = list(images)
+    pre = config.preprocess
+    if pre.features != "contrast" or pre.horizon_fraction >= 0:
+        return _fit_once(config, frames)
+    trials = [config] + [dataclasses.replace(config, preprocess=dataclasses.replace(
+        pre, horizon_fraction=h, roi_top_fraction=max(pre.roi_top_fraction, h + 0.02)))
+        for h in _GUESSED_HORIZONS]
+    fits = [f for f in (_fit_once(t, frames) for t in trials) if f is not None]
+    return max(fits, key=_key) if fits else None
+
+
+def _fit_once(config: AppConfig, images: Iterable[np.ndarray]) -> CameraFit | None:
+    """``fit_camera`` with the config's feature map as it is."""
     found: list[FrameLines] = []
     total = 0
     shape = (0, 0)
@@ -318,16 +338,20 @@ def with_perspective(config: AppConfig, fit: CameraFit) -> AppConfig:
     return dataclasses.replace(config, preprocess=dataclasses.replace(pre, **changes))
 
 
-def _fit_with(config: AppConfig, choice: dict[str, str], images: list[np.ndarray]) -> tuple[CameraFit | None, float]:
+def _fit_with(config: AppConfig, choice: dict[str, str], images: list[np.ndarray],
+              seed: CameraFit | None = None) -> tuple[CameraFit | None, float]:
     """The fit with one feature map, and the share of frames whose lines it found.
 
-    The ``contrast`` map is first fitted looking for one tape width on every row (nothing is known
-    yet); its share is the smaller of that and a second pass with the fit's own perspective, as the
-    detector will run it, so it is chosen only if it finds the lines both ways. The geometry is the
-    first pass's: the perspective is derived from it and must not feed back into it.
+    The ``contrast`` map is first fitted with the perspective of ``seed`` (another map's fit), or
+    with one tape width on every row when there is none; its share is the smaller of that and a
+    second pass with its own fit's perspective, as the detector will run it, so it is chosen only if
+    it finds the lines both ways. The geometry is the first pass's.
     """
     trial = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **choice))
-    fit = fit_camera(trial, images)
+    first = trial if seed is None or choice != FLOOR_FREE else with_perspective(trial, seed)
+    fit = fit_camera(first, images)
+    if fit is None and first is not trial:
+        fit = fit_camera(trial, images)
     if fit is None:
         return None, 0.0
     share = fit.frames_found / max(1, fit.frames)
@@ -355,8 +379,9 @@ def choose_features(config: AppConfig, images: list[np.ndarray],
     best: tuple[dict[str, str], CameraFit | None] = (choices[0], None)
     best_key, best_found = (-1.0, 0.0), 0.0
     floor_free: tuple[dict[str, str], CameraFit | None, float] | None = None
-    for choice in choices:
-        fit, found = _fit_with(config, choice, images)
+    # The floor maps first: the best one's horizon seeds the contrast map's perspective.
+    for choice in sorted(choices, key=lambda c: c == FLOOR_FREE):
+        fit, found = _fit_with(config, choice, images, best[1])
         log.info("features %s: %s", choice, "no lines" if fit is None else
                  f"{fit.frames_used}/{fit.frames} frames agree ({found:.0%} found), horizon spread "
                  f"{fit.horizon_spread:.1f} px")
