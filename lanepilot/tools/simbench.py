@@ -15,6 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from lanepilot.base.config import DEFAULT_PRESET
 from lanepilot.base.lifecycle import setup_logging
 from lanepilot.sim.options import SimOptions
 from lanepilot.sim.trackfile import builtin_tracks
@@ -44,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set-at", action="append", default=[], nargs=2, metavar=("FPS", "SECTION.KEY=VALUE"),
                         help="override for the runs at one frame rate (repeatable)")
     parser.add_argument("--laps", type=int, help="override the loops' laps (quick checks)")
-    parser.add_argument("--preset", help="algorithm values (default paper)")
-    parser.add_argument("--camera", help="camera profile (default paper)")
+    parser.add_argument("--preset", help="algorithm values (default lanepilot; paper is the paper's)")
+    parser.add_argument("--camera", help="camera profile (default: the preset's)")
     args = parser.parse_args(argv)
     setup_logging("bench")
     os.environ["LANEPILOT_LOG"] = "WARNING"
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
              "|---|---|---|---|---|---|---|"]
     lines += [summary_row(c, runs) for c, runs in results.items()]
     at = [f"at {fps} fps {kv}" for fps, kv in args.set_at]
-    text = (f"preset {args.preset or 'paper'}, camera {args.camera or 'paper'}; overrides: "
+    text = (f"preset {args.preset or DEFAULT_PRESET}, camera {args.camera or 'as the preset names'}; overrides: "
             + (", ".join([*args.set, *at]) or "none") + "\n\n" + "\n".join(lines) + "\n\n"
             + "\n".join(f"```\n{b}```" for b in blocks))
     (args.out / "benchmark.md").write_text(text)

@@ -96,7 +96,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     out.add_argument("--every", type=int, default=10, metavar="N", help="with --export-labels: every N-th frame (10)")
     pipe = p.add_argument_group("pipeline")
     pipe.add_argument("--config", type=Path, help="TOML config for the pipeline")
-    pipe.add_argument("--preset", help="algorithm values (default paper)")
+    pipe.add_argument("--preset", help="algorithm values (default lanepilot; --preset paper is the paper's pipeline)")
     pipe.add_argument("--camera", help="the detector's camera profile (default: the one the camera model names, "
                                        "else the preset's)")
     pipe.add_argument("--protocol", choices=("framed", "paper"), help="serial wire format")
