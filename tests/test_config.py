@@ -15,9 +15,9 @@ def _write(tmp_path: Path, text: str) -> Path:
     return path
 
 
-def test_the_default_is_the_lanepilot_detector_on_a_small_car() -> None:
+def test_the_default_is_the_lanepilot_detector() -> None:
     config = load_config()
-    assert (config.preset, config.camera) == ("lanepilot", "smallcar")
+    assert (config.preset, config.camera) == ("lanepilot", "paper")
     assert config.preprocess.features == "contrast" and config.hough.lane_model == "curve"
     assert config.preprocess.horizon_fraction == config.hough.horizon_fraction
     assert config.serial.protocol == "framed" and config.bus.topology == "peer"

@@ -109,7 +109,8 @@ def _param(run: Run, *args: str) -> subprocess.CompletedProcess[str]:
 @pytest.mark.slow
 def test_param_set_changes_a_running_pipeline_refuses_bad_values_and_saves(tmp_path: Path) -> None:
     config = tmp_path / "car.toml"
-    config.write_text("[hough]\nthreshold = 15  # ours\n")
+    # The paper's pipeline, whose Hough threshold decides how many segments there are.
+    config.write_text('preset = "paper"\n[hough]\nthreshold = 15  # ours\n')
     pty = TestPty(tmp_path / "tty")
     run = Run(tmp_path, "--config", str(config), serial=pty)
     try:
