@@ -20,7 +20,7 @@ import pytest
 from lanepilot.base.config import load_config
 from lanepilot.sim.trackfile import load_track
 from lanepilot.sim.world import World, WorldParams
-from lanepilot.tools.camerafit import FEATURE_CHOICES, FLOOR_FREE, choose_features, fit_camera
+from lanepilot.tools.camerafit import FEATURE_CHOICES, FLOOR_FREE, choose_features, fit_camera, unknown_camera
 from lanepilot.tools.evaluation.detector import Detector
 
 STRAIGHT = Path(__file__).parent / "sim" / "tracks" / "straight.toml"
@@ -67,7 +67,7 @@ def _truth_horizon(world: World) -> float:
 
 def test_fit_measures_horizon_lane_and_tape_width(drive) -> None:
     world, frames, _ = drive
-    config = load_config(preset="lanepilot", camera="paper")  # nothing known about this camera yet
+    config = unknown_camera(load_config(preset="lanepilot", camera="paper"))  # nothing known about this camera yet
     fit = fit_camera(config, frames)
     assert fit is not None and fit.frames_used >= len(frames) - 1
     assert fit.horizon_row == pytest.approx(_truth_horizon(world), abs=2.5)
@@ -126,7 +126,7 @@ def test_calibration_picks_the_feature_map_of_the_floor(world_name: str, feature
     for i, (x, y, yaw) in enumerate(POSES):
         world.place(x, y, math.radians(yaw))
         frames.append(cv2.resize(world.render(i), WORKING, interpolation=cv2.INTER_AREA))
-    config = load_config(preset="lanepilot", camera="paper")
+    config = unknown_camera(load_config(preset="lanepilot", camera="paper"))
     lane, _ = _truth_widths(world)
     # Of the floor-dependent maps, the one that suits the floor's tape wins.
     floor_maps = tuple(c for c in FEATURE_CHOICES if c != FLOOR_FREE)

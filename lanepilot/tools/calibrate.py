@@ -43,7 +43,7 @@ import cv2
 import numpy as np
 
 from lanepilot.base.config import AppConfig, ConfigError
-from lanepilot.tools.camerafit import CameraFit, choose_features, fit_camera
+from lanepilot.tools.camerafit import CameraFit, choose_features, fit_camera, unknown_camera
 
 log = logging.getLogger("calibrate")
 
@@ -263,9 +263,9 @@ def calibrate_images(config: AppConfig, images: list[np.ndarray], segments: np.n
 
     features = None
     if auto_features:
-        features, fit = choose_features(config, images)
+        features, fit = choose_features(unknown_camera(config), images)
     else:
-        fit = fit_camera(config, images)
+        fit = fit_camera(unknown_camera(config), images)
     if fit is not None:
         chosen = dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, **(features or {})))
         segments = segments_of(with_perspective(chosen, fit), images)

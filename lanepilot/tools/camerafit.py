@@ -365,6 +365,11 @@ def _key(fit: CameraFit | None) -> tuple[float, float]:
     return (-1.0, 0.0) if fit is None else (fit.frames_used / max(1, fit.frames), -fit.horizon_spread)
 
 
+def unknown_camera(config: AppConfig) -> AppConfig:
+    """``config`` with no tape perspective: what a camera profile says of its horizon is what is measured."""
+    return dataclasses.replace(config, preprocess=dataclasses.replace(config.preprocess, horizon_fraction=-1.0))
+
+
 def choose_features(config: AppConfig, images: list[np.ndarray],
                     choices: tuple[dict[str, str], ...] = FEATURE_CHOICES) -> tuple[dict[str, str], CameraFit | None]:
     """The feature map (of ``choices``) that finds the straight's two lines best, and its fit.

@@ -240,15 +240,18 @@ def run_case(case: Case, preset: str | None, camera: str | None, overrides: dict
     """Drive one case with the whole pipeline; the run's summary, with stale stops counted from its records.
 
     Top level and plain arguments, so a process pool can run it (``--jobs``)."""
-    from lanepilot.base.config import load_config
+    from lanepilot.base.config import DEFAULT_PRESET, load_config
     from lanepilot.launch.simrun import run_track
     from lanepilot.sim.options import SimOptions
     from lanepilot.sim.trackfile import load_track
 
     os.environ.setdefault("LANEPILOT_LOG", STAGE_LOG_LEVEL)
+    world = world_params(case.world)
+    if camera is None and (preset or DEFAULT_PRESET) != "paper":
+        camera = world.camera_model().profile or None  # as `lanepilot sim` reads its camera model's frames
     base = load_config(None, preset=preset, camera=camera, overrides=overrides)
     options = SimOptions(fps=case.fps, clock=case.clock, latency_frames=case.latency_frames, laps=case.laps,
-                         world=world_params(case.world), video=False)
+                         world=world, video=False)
     load = os.getloadavg()[0]
     result = run_track(load_track(case.track), options, base, out_dir)
     summary = dict(result.summary)
