@@ -76,7 +76,8 @@ def cmd_perf(args: argparse.Namespace) -> int:
 
     lines: list[str] = []
     for pinning in pinnings:
-        for table in (report.summary_table, report.hop_table, report.process_table, report.floor_lines):
+        for table in (report.summary_table, report.hop_table, report.process_table, report.floor_lines,
+                      report.breakdown_table):
             if rows := table(result, pinning):
                 lines += ["", *rows]
     targets = verdicts.judge_targets(result.derived, budgets)

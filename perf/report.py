@@ -5,9 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from lanepilot.perf.breakdown import DEFAULT_MESSAGES, floor_ratios, messages_cost_ms
 from lanepilot.perf.compare import Runs, startup
 from lanepilot.perf.configs import CONFIGURATIONS, MAX, PACED_30, PACED_90
 from lanepilot.perf.metrics import RunMetrics
+from lanepilot.perf.pair import Floor
 from lanepilot.perf.suite import SuiteResult
 from lanepilot.perf.verdicts import BaselineVerdict, TargetVerdict
 
@@ -95,17 +97,44 @@ def process_table(result: SuiteResult, pinning: str) -> list[str]:
 
 
 def floor_lines(result: SuiteResult, pinning: str) -> list[str]:
-    """The bare-Zenoh floor, and what five messages a frame at that cost come to."""
-    floors = result.floor.get(pinning, [])
-    if not floors:
+    """Both floors side by side, Zenoh's as a ratio to the plain socket's, and what the design's five
+    messages a frame cost at each."""
+    zenoh = result.floor.get(pinning, [])
+    if not zenoh:
         return []
-    rows = [[f"{f.size_bytes} B", f"{f.publish_us:.0f}", f"{f.receive_us:.0f}", f"{f.latency_p50_ms:.2f}"]
-            for f in floors]
-    small, large = min(floors, key=lambda f: f.size_bytes), max(floors, key=lambda f: f.size_bytes)
-    per_frame = (3 * (small.publish_us + small.receive_us) + 2 * (large.publish_us + large.receive_us)) / 1e3
-    return [*_table([f"bare Zenoh at 30 Hz, taskset -c {pinning}", "publish CPU us/msg", "receive CPU us/msg",
-                     "one way p50 ms"], rows),
-            f"five messages a frame (3 small, 2 of 77 KB) at this floor: {per_frame:.2f} ms of CPU per frame"]
+    sockets = {f.size_bytes: f for f in result.socket_floor.get(pinning, [])}
+    ratios = {r["size_bytes"]: r for r in floor_ratios(zenoh, list(sockets.values()))}
+    rows = []
+    for z in zenoh:
+        s, r = sockets.get(z.size_bytes), ratios.get(z.size_bytes, {})
+
+        def both(key: str, fmt: str, z: Floor = z, s: Floor | None = s) -> str:
+            return f"{format(getattr(z, key), fmt)} / {'-' if s is None else format(getattr(s, key), fmt)}"
+
+        rows.append([f"{z.size_bytes} B", both("publish_us", ".0f"), both("receive_us", ".0f"),
+                     both("both_us", ".0f"), _num(r.get("both"), ".2f"), both("latency_p50_ms", ".2f"),
+                     _num(r.get("latency_p50"), ".2f"), both("received", "d")])
+    lines = _table([f"floors at 30 Hz, taskset -c {pinning}: Zenoh / socket", "publish CPU us/msg",
+                    "receive CPU us/msg", "both sides us/msg", "x socket", "one way p50 ms", "x socket",
+                    "received"], rows)
+    per_frame = messages_cost_ms(zenoh, DEFAULT_MESSAGES)
+    socket_frame = messages_cost_ms(list(sockets.values()), DEFAULT_MESSAGES) if sockets else None
+    return [*lines, f"five messages a frame (3 of 200 B, 2 of 77 KB): {per_frame:.2f} ms of CPU at the Zenoh "
+            f"floor, {_num(socket_frame, '.2f')} ms at the socket floor"]
+
+
+def breakdown_table(result: SuiteResult, pinning: str) -> list[str]:
+    """Each configuration's CPU per frame as in-process + N messages x floor + remainder (30 fps, ms)."""
+    parts = result.breakdown.get(pinning, {})
+    if not parts:
+        return []
+    names = list(parts)
+    fields = [("CPU per frame, 30 fps", "pipeline_ms"), ("  in-process (the stages' work)", "in_process_ms"),
+              ("  + messages x Zenoh floor", "zenoh_floor_ms"), ("  + remainder", "remainder_ms"),
+              ("same messages at the socket floor", "socket_floor_ms")]
+    rows = [["messages per frame"] + [str(parts[n]["messages"]) for n in names]]
+    rows += [[label] + [_num(parts[n][key], ".2f") for n in names] for label, key in fields]
+    return _table([f"CPU breakdown (ms), taskset -c {pinning}", *(_label(n) for n in names)], rows)
 
 
 def target_table(verdicts: list[TargetVerdict]) -> list[str]:

@@ -12,14 +12,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lanepilot.perf import socketfloor
+from lanepilot.perf.breakdown import breakdown, floor_ratios
 from lanepilot.perf.compare import Runs, derive, startup
-from lanepilot.perf.configs import FLOOR_SIZES, IN_PROCESS, PACINGS, Configuration, Lengths, RunSpec
-from lanepilot.perf.floor import Floor
+from lanepilot.perf.configs import FLOOR_SIZES, IN_PROCESS, PACED_30, PACINGS, Configuration, Lengths, RunSpec
 from lanepilot.perf.floor import measure as measure_floor
-from lanepilot.perf.floor import to_json as floor_json
 from lanepilot.perf.machine import describe
 from lanepilot.perf.metrics import RunMetrics, measure
 from lanepilot.perf.netns import can_run
+from lanepilot.perf.pair import Floor
+from lanepilot.perf.pair import to_json as floor_json
 from lanepilot.perf.runner import RunFailed, TwoBoardLab, free_port, run
 
 log = logging.getLogger("perf")
@@ -33,6 +35,10 @@ class SuiteResult:
     """pinning -> multi-process configuration -> target metrics"""
     floor: dict[str, list[Floor]] = field(default_factory=dict)
     """pinning -> bare-Zenoh figures per payload size"""
+    socket_floor: dict[str, list[Floor]] = field(default_factory=dict)
+    """pinning -> plain Unix-socket figures per payload size, measured beside the Zenoh floor"""
+    breakdown: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    """pinning -> multi-process configuration -> its CPU per frame, part by part (``breakdown``)"""
     skipped: dict[str, str] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
     machine: dict[str, Any] = field(default_factory=dict)
@@ -46,6 +52,10 @@ class SuiteResult:
                         for pin, by_cfg in self.runs.items()},
             "derived": self.derived,
             "floor": {pin: floor_json(floors) for pin, floors in self.floor.items()},
+            "socket_floor": {pin: floor_json(floors) for pin, floors in self.socket_floor.items()},
+            "floor_ratio": {pin: floor_ratios(floors, self.socket_floor.get(pin, []))
+                            for pin, floors in self.floor.items()},
+            "breakdown": self.breakdown,
             "skipped": self.skipped,
             "failures": self.failures,
         }
@@ -88,22 +98,45 @@ def run_suite(configs: list[Configuration], pinnings: list[str], lengths: Length
                             log.info("    %s", _progress_line(metrics))
                 result.runs[pinning] = by_config
                 result.derived[pinning] = _derived(configs, by_config)
-                result.floor[pinning] = _floor(pinning, lengths)
+                result.floor[pinning], result.socket_floor[pinning] = _floors(pinning, lengths)
+                result.breakdown[pinning] = _breakdown(configs, by_config, result.floor[pinning],
+                                                       result.socket_floor[pinning])
         finally:
             if lab is not None:
                 lab.close()
     return result
 
 
-def _floor(pinning: str, lengths: Lengths) -> list[Floor]:
-    floors = []
+def _floors(pinning: str, lengths: Lengths) -> tuple[list[Floor], list[Floor]]:
+    """The bare-Zenoh and the socket floor, one size after the other, each size's two back to back."""
+    zenoh, sockets = [], []
     for size in FLOOR_SIZES:
         log.info("bus floor: bare Zenoh, %d-byte messages at 30 Hz, taskset -c %s", size, pinning)
-        floor = measure_floor(pinning, f"tcp/127.0.0.1:{free_port()}", size, lengths.floor_s)
-        log.info("    publish %.0f us, receive %.0f us of CPU a message, one way p50 %.2f ms", floor.publish_us,
-                 floor.receive_us, floor.latency_p50_ms)
-        floors.append(floor)
-    return floors
+        zenoh.append(_logged(measure_floor(pinning, f"tcp/127.0.0.1:{free_port()}", size, lengths.floor_s)))
+        log.info("socket floor: Unix SOCK_SEQPACKET, %d-byte messages at 30 Hz, taskset -c %s", size, pinning)
+        sockets.append(_logged(socketfloor.measure(pinning, size, lengths.floor_s)))
+    return zenoh, sockets
+
+
+def _logged(floor: Floor) -> Floor:
+    log.info("    publish %.0f us, receive %.0f us of CPU a message, one way p50 %.2f ms", floor.publish_us,
+             floor.receive_us, floor.latency_p50_ms)
+    return floor
+
+
+def _breakdown(configs: list[Configuration], by_config: dict[str, Runs], zenoh: list[Floor],
+               sockets: list[Floor]) -> dict[str, dict[str, Any]]:
+    reference = by_config.get(IN_PROCESS.name, {}).get(PACED_30)
+    if reference is None or not zenoh:
+        return {}
+    found = {}
+    for config in configs:
+        paced = by_config.get(config.name, {}).get(PACED_30)
+        if config.in_process or paced is None:
+            continue
+        found[config.name] = breakdown(paced.cpu_ms_per_frame, reference.cpu_ms_per_frame, paced.bytes_per_msg,
+                                       zenoh, sockets)
+    return found
 
 
 def _one(spec: RunSpec, folder: Path, lab: TwoBoardLab | None, result: SuiteResult) -> RunMetrics | None:
