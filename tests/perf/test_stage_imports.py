@@ -1,0 +1,58 @@
+"""No stage loads a heavy library on its way to its first frame: each stage's modules, imported in a fresh
+interpreter, leave scipy, matplotlib, cryptography, mcap and filterpy out of ``sys.modules``.
+
+A stage's path to its first frame is its ``python -m`` module (the wiring table's), the step it builds,
+and for capture the frame sources the suite and the simulator read. Each of those libraries costs
+0.2-1 s of start-up on two cores; a stage that needs one for its first frame would belong in this list
+with the reason, not pass silently. Not timed: it fails on what is imported, never on how long it took.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+
+import pytest
+
+from lanepilot.bus.wiring import HUB, PIPELINE, ProcessSpec
+
+HEAVY = ("scipy", "matplotlib", "cryptography", "mcap", "filterpy")
+CAPTURE_SOURCES = ("lanepilot.stages.capture.memory", "lanepilot.stages.capture.synthetic")
+"""Imported when the source opens (``sources.open_source``), before the first frame."""
+PROBE = """
+import importlib, json, sys
+for name in sys.argv[1:]:
+    importlib.import_module(name)
+print(json.dumps(sorted({m.partition(".")[0] for m in sys.modules})))
+"""
+
+
+def _first_frame_modules(spec: ProcessSpec) -> list[str]:
+    found = importlib.util.find_spec(spec.module)
+    assert found is not None, spec.module
+    is_package = found.submodule_search_locations is not None
+    modules = [f"{spec.module}.__main__" if is_package else spec.module]
+    if spec.step is not None:
+        modules.append(spec.step.partition(":")[0])
+    if spec.name == "capture":
+        modules += CAPTURE_SOURCES
+    return modules
+
+
+def _loaded(modules: list[str]) -> set[str]:
+    result = subprocess.run([sys.executable, "-c", PROBE, *modules], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return set(json.loads(result.stdout.strip().splitlines()[-1]))
+
+
+@pytest.mark.parametrize("spec", [HUB, *PIPELINE], ids=lambda s: s.name)
+def test_a_stage_starts_without_heavy_libraries(spec: ProcessSpec) -> None:
+    loaded = _loaded(_first_frame_modules(spec))
+    assert "numpy" in loaded or spec is HUB, "the probe imported the stage"
+    assert not loaded & set(HEAVY), f"{spec.name} loads {sorted(loaded & set(HEAVY))} before its first frame"
+
+
+def test_the_probe_sees_a_heavy_library_when_one_is_imported() -> None:
+    assert "filterpy" in _loaded(["lanepilot.stages.tracking.step", "filterpy.kalman"])
