@@ -14,7 +14,7 @@
 #
 # For tests: LANEPILOT_ROOT (an absolute directory) prefixes every file path this script reads or writes
 # (/etc, /opt, /boot, /usr/local); `systemctl` gets --root for enable/disable. Other commands (apt-get,
-# useradd, usermod, udevadm, id, getent, dpkg-query) still act on the running system, so tests put
+# useradd, usermod, udevadm, id, getent, dpkg-query, apt-cache) still act on the running system, so tests put
 # recording stubs first on PATH. raspi-config is not used under LANEPILOT_ROOT (it knows only the live
 # /boot); the script edits cmdline.txt itself. LANEPILOT_PYTHON overrides the system Python
 # (default /usr/bin/python3, the one that sees apt's picamera2).
@@ -50,6 +50,7 @@ FIRMWARE_TOOLS=0
 CHANGES=0
 WARNINGS=0
 REBOOT_NEEDED=0
+NO_PI_CAMERA=0
 TMP_DIR=""
 
 usage() {
@@ -199,10 +200,47 @@ apt_packages() {
     ok "apt packages installed: ${wanted[*]}"
     return 0
   fi
+  # picamera2 and libcamera come from the Raspberry Pi archive, which Raspberry Pi OS lists and plain Debian
+  # (or an emulated root) does not: then everything else is installed without them, with one line saying so.
+  # Checked before the update when apt's lists are loaded (so a second run changes nothing), and after it.
+  local available=()
+  for pkg in "${missing[@]}"; do
+    if [ "$pkg" = python3-picamera2 ] && apt_candidate apt && ! apt_candidate "$pkg"; then
+      no_pi_camera
+      continue
+    fi
+    available+=("$pkg")
+  done
+  if [ "${#available[@]}" = 0 ]; then
+    return 0
+  fi
   act "refresh the apt package lists" env DEBIAN_FRONTEND=noninteractive apt-get update -q
+  missing=("${available[@]}")
+  available=()
+  for pkg in "${missing[@]}"; do
+    if [ "$pkg" = python3-picamera2 ] && ! apt_candidate "$pkg"; then
+      no_pi_camera
+      continue
+    fi
+    available+=("$pkg")
+  done
+  [ "${#available[@]}" -gt 0 ] || return 0
   # --no-install-recommends: python3-picamera2 would otherwise pull in Qt and OpenGL for previews.
   act "install apt packages" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-    "${missing[@]}"
+    "${available[@]}"
+}
+
+no_pi_camera() {
+  NO_PI_CAMERA=1
+  warn "python3-picamera2 is not in this system's apt sources (it comes from the Raspberry Pi archive," \
+    "not Debian): installing without it; source = \"picamera\" will not work, camera:N (USB) will"
+}
+
+# Whether apt can install PKG: `apt-cache policy` prints a Candidate version, or nothing for a package that
+# no source lists.
+apt_candidate() {
+  # grep reads it all (no -q): with pipefail, apt-cache killed by SIGPIPE would make the answer no.
+  apt-cache policy "$1" 2>/dev/null | grep -E '^ *Candidate: [^(]' >/dev/null
 }
 
 # ---- the service user -----------------------------------------------------------------------------------
@@ -315,7 +353,8 @@ venv() {
       "$VENV/bin/python ${PIP_INSTALL[*]}${constraints:+ -c <($constraints)} $REPO" \
       pip_install "$stamp" "$constraints"
   fi
-  if [ -x "$vpy" ] && [ "$HAS_CAMERA" = 1 ] && ! "$vpy" -c 'import picamera2' >/dev/null 2>&1; then
+  if [ -x "$vpy" ] && [ "$HAS_CAMERA" = 1 ] && [ "$NO_PI_CAMERA" = 0 ] &&
+    ! "$vpy" -c 'import picamera2' >/dev/null 2>&1; then
     warn "picamera2 does not import in $VENV (apt python3-picamera2 missing, or not a Raspberry Pi);" \
       "source = \"picamera\" will fail"
   fi
@@ -483,6 +522,8 @@ unit() {
 
 camera_check() {
   [ "$HAS_CAMERA" = 1 ] || return 0
+  # No Raspberry Pi camera stack (said once, at the apt step): its tools are missing too.
+  [ "$NO_PI_CAMERA" = 0 ] || return 0
   local tool out
   if command -v rpicam-hello >/dev/null; then
     tool=rpicam-hello

@@ -133,6 +133,18 @@ class Fake:
             return 0
         return self.unknown()
 
+    def apt_cache(self) -> int:
+        """`apt-cache policy PKG`: a candidate for every package but those in FAKE_APT_UNAVAILABLE, of which
+        apt's lists know nothing (as plain Debian knows nothing of the Raspberry Pi archive's picamera2)."""
+        if len(self.args) != 2 or self.args[0] != "policy":
+            return self.unknown()
+        pkg = self.args[1]
+        if pkg in os.environ.get("FAKE_APT_UNAVAILABLE", "").split():
+            return 0
+        installed = "1.0" if (self.state / "pkgs" / pkg).exists() else "(none)"
+        out(f"{pkg}:\n  Installed: {installed}\n  Candidate: 1.0\n  Version table:\n     1.0 500")
+        return 0
+
     # ---- systemd, udev, raspi-config, camera -------------------------------------------------------------
 
     def systemctl(self) -> int:

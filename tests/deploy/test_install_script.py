@@ -36,8 +36,8 @@ ARDUINO_ROLES = {"single", "B"}
 VENV_LANEPILOT = "/opt/lanepilot/venv/bin/lanepilot"
 CONFIG_PATH = "/etc/lanepilot/lanepilot.toml"
 CMDLINE = "console=serial0,115200 console=tty1 root=PARTUUID=6c586e13-02 rootfstype=ext4 fsck.repair=yes rootwait\n"
-STUBS = ("id", "getent", "useradd", "usermod", "dpkg-query", "apt-get", "systemctl", "udevadm", "raspi-config",
-         "rpicam-hello")
+STUBS = ("id", "getent", "useradd", "usermod", "dpkg-query", "apt-get", "apt-cache", "systemctl", "udevadm",
+         "raspi-config", "rpicam-hello")
 # Real tools the script may use: they only read or write files, and every path it writes is under the root.
 REAL_TOOLS = ("bash", "env", "cat", "cp", "mv", "rm", "ln", "mkdir", "install", "cmp", "chmod", "readlink", "stat",
               "find", "sort", "xargs", "sha256sum", "cut", "tar", "grep", "sed", "head", "tail", "tr", "mktemp",
@@ -263,6 +263,31 @@ def test_apt_gets_only_missing_packages(pi: Pi) -> None:
     result = pi.run()
     assert result.rc == 0, result.err
     assert result.called("apt-get") == []
+
+
+@pytest.mark.parametrize("role", sorted(CAMERA_ROLES))
+def test_no_picamera2_in_apt_is_one_line_and_everything_else_installs(pi: Pi, role: str) -> None:
+    """Plain Debian (or an emulated arm64 root) has no Raspberry Pi archive: picamera2 cannot be installed.
+    The install must say so once and do everything else; a second run must still change nothing."""
+    result = pi.run("--role", role, FAKE_APT_UNAVAILABLE="python3-picamera2")
+    assert result.rc == 0, result.err
+    # (the other warning, here: this machine is not aarch64)
+    warnings = [line for line in result.err.splitlines() if "WARNING" in line and "camera" in line]
+    assert len(warnings) == 1 and "python3-picamera2 is not in this system's apt sources" in warnings[0], result.err
+    assert "camera:N" in warnings[0]
+    installs = [a for a in result.called("apt-get") if "install" in a]
+    assert all("python3-picamera2" not in a for a in installs)
+    assert ("avrdude" in {p.name for p in (pi.state / "pkgs").iterdir()}) == (role in ARDUINO_ROLES)
+    assert pi.enabled(UNITS[role]) and pi.path(CONFIG_PATH).is_file()
+    assert os.readlink(pi.path("/usr/local/bin/lanepilot")) == VENV_LANEPILOT
+    assert result.called("rpicam-hello") == [], "no camera tools without the camera stack: no second line"
+
+    after = pi.files()
+    again = pi.run("--role", role, FAKE_APT_UNAVAILABLE="python3-picamera2")
+    assert again.rc == 0, again.err
+    assert again.mutating == [] and "0 change(s)" in again.out
+    assert [line for line in again.err.splitlines() if "WARNING" in line and "camera" in line] == warnings
+    assert pi.files() == after
 
 
 def test_firmware_tools_option(pi: Pi) -> None:
