@@ -155,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lanepilot.perf.cli import register as register_perf
 
     register_perf(sub)
+    from lanepilot.perf.soak.cli import register as register_soak
+
+    register_soak(sub)
     return parser
 
 

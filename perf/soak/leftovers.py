@@ -1,0 +1,51 @@
+"""What a run may leave behind, and must not: processes and Zenoh shared-memory segments.
+
+A segment is left behind when it appeared during the run and, once the run is over, no live process
+maps it (other Zenoh programs on the machine keep theirs mapped, so they are never counted).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lanepilot.perf.procfs import role_of
+from lanepilot.perf.soak.resources import alive
+
+PROC = Path("/proc")
+SHM = Path("/dev/shm")
+
+
+def zenoh_segments() -> set[str]:
+    try:
+        return {p.name for p in SHM.iterdir() if p.name.endswith(".zenoh")}
+    except OSError:
+        return set()
+
+
+def _mapped() -> set[str]:
+    names: set[str] = set()
+    for entry in PROC.iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            maps = (entry / "maps").read_text()
+        except OSError:
+            continue
+        for line in maps.splitlines():
+            if "/dev/shm/" in line:
+                names.add(line.rsplit("/", 1)[-1].strip())
+    return names
+
+
+def leaked_segments(before: set[str]) -> list[str]:
+    new = zenoh_segments() - before
+    return sorted(new - _mapped()) if new else []
+
+
+def orphans(pids_seen: dict[int, str]) -> list[str]:
+    """Processes of the run still alive: the pid lives and still runs the same lanepilot process."""
+    left = []
+    for pid, role in pids_seen.items():
+        if alive(pid) and (role_of(pid) or f"other-{pid}") == role:
+            left.append(f"{role} (pid {pid})")
+    return sorted(left)

@@ -1,0 +1,152 @@
+"""The soak's own client on the car's bus: who is alive, what the stages count, control, and garbage.
+
+It joins the board's hub like any tool. Liveliness tells when a killed stage is back (the moment its
+recovery is measured from); the stages' stats tell how many malformed payloads each dropped; control
+arms the car at the start and drives the emergency-stop and disarm faults. ``garbage`` is the outside
+client of the chaos schedule: for a while it puts payloads on every topic that must not decode (random
+bytes, real messages cut short, wrong magic, another type's header), never a well-formed message.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import zenoh
+
+from lanepilot.base.codec import DecodeError
+from lanepilot.base.messages import CONTROL_COMMANDS, Control, Stats
+from lanepilot.bus.node import declare_publisher, watch_alive, watch_stats
+from lanepilot.bus.topics import CONTROL, FRAMES, TOPICS, stats_key
+
+GARBAGE_RATE_HZ = 50.0
+NO_TYPE = 200
+"""Type ids from here up belong to no message: a header retyped to one can never pass for a command."""
+SAMPLE_TOPICS = ("frames", "edges", "lanes", "steering", "decisions")
+"""Topics whose real payloads are cut short or mangled to make garbage of the right size and shape."""
+
+
+@dataclass
+class AliveEvent:
+    t_s: float
+    name: str
+    up: bool
+
+
+@dataclass
+class Probe:
+    session: zenoh.Session
+    vehicle: str
+    alive: list[AliveEvent] = field(default_factory=list)
+    decode_errors: dict[tuple[str, int], dict[str, int]] = field(default_factory=dict)
+    """(stage, pid) -> its latest malformed-payload counts per topic."""
+    garbage_sent: int = 0
+    _samples: dict[str, bytes] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def __post_init__(self) -> None:
+        self._subs = [watch_alive(self.session, self.vehicle, self._on_alive),
+                      watch_stats(self.session, self.vehicle, self._on_stats)]
+        self._subs += [self.session.declare_subscriber(TOPICS[name].key(self.vehicle), self._sampler(name))
+                       for name in SAMPLE_TOPICS]
+        self._control = declare_publisher(self.session, self.vehicle, CONTROL)
+
+    def _on_alive(self, sample: zenoh.Sample) -> None:
+        event = AliveEvent(time.monotonic(), str(sample.key_expr).rsplit("/", 1)[-1],
+                           sample.kind == zenoh.SampleKind.PUT)
+        with self._lock:
+            self.alive.append(event)
+
+    def _on_stats(self, sample: zenoh.Sample) -> None:
+        try:
+            report = json.loads(Stats.decode(sample.payload.to_bytes()).json)
+        except (DecodeError, ValueError):
+            return
+        with self._lock:
+            self.decode_errors[(str(report.get("stage")), int(report.get("pid", 0)))] = dict(
+                report.get("decode_errors", {}))
+
+    def _sampler(self, name: str) -> Callable[[zenoh.Sample], None]:
+        def keep(sample: zenoh.Sample) -> None:
+            if name not in self._samples:
+                self._samples[name] = sample.payload.to_bytes()
+        return keep
+
+    def up_after(self, name: str, t_s: float) -> float | None:
+        """When ``name`` next came up after ``t_s`` (its token declared), or None."""
+        with self._lock:
+            return next((e.t_s for e in self.alive if e.name == name and e.up and e.t_s > t_s), None)
+
+    def is_up(self, name: str) -> bool:
+        with self._lock:
+            events = [e for e in self.alive if e.name == name]
+        return bool(events) and events[-1].up
+
+    def wait_up(self, name: str, after_s: float, timeout_s: float) -> float | None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if (t := self.up_after(name, after_s)) is not None:
+                return t
+            time.sleep(0.02)
+        return None
+
+    def malformed_total(self) -> int:
+        with self._lock:
+            return sum(sum(counts.values()) for counts in self.decode_errors.values())
+
+    def control(self, command: str, wait_s: float = 3.0) -> float:
+        """Send arm / disarm / estop (three times, as ``lanepilot arm`` does); the time of the first."""
+        deadline = time.monotonic() + wait_s
+        while not self._control.matching_status.matching and time.monotonic() < deadline:
+            time.sleep(0.02)
+        msg = Control(command=CONTROL_COMMANDS.index(command), origin=b"lanepilot soak")
+        sent = time.monotonic()
+        for _ in range(3):
+            msg.header.publish_ns = time.monotonic_ns()
+            self._control.put(msg.encode())
+            time.sleep(0.02)
+        return sent
+
+    def garbage(self, seconds: float, rng: random.Random, stop: threading.Event) -> None:
+        """Malformed payloads on every topic at ``GARBAGE_RATE_HZ`` for ``seconds``."""
+        keys = [t.key(self.vehicle) for t in TOPICS.values() if "*" not in t.suffix]
+        keys.append(stats_key(self.vehicle, "soak"))
+        pubs = [self.session.declare_publisher(k) for k in keys]
+        try:
+            deadline = time.monotonic() + seconds
+            while time.monotonic() < deadline and not stop.is_set():
+                for pub in pubs:
+                    pub.put(self._mangled(rng))
+                    self.garbage_sent += 1
+                stop.wait(1.0 / GARBAGE_RATE_HZ)
+        finally:
+            for pub in pubs:
+                pub.undeclare()
+
+    def _mangled(self, rng: random.Random) -> bytes:
+        real = self._samples.get(rng.choice(SAMPLE_TOPICS)) or self._samples.get(FRAMES.name) or b"LP\x01\x01"
+        way = rng.randrange(4)
+        if way == 0:
+            return rng.randbytes(rng.randrange(0, 512))
+        if way == 1:
+            return real[:rng.randrange(0, max(1, len(real) - 1))]
+        if way == 2:
+            return b"XX" + real[2:]
+        return real[:2] + bytes([NO_TYPE + rng.randrange(256 - NO_TYPE)]) + real[3:64]
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        self._control.undeclare()
+
+
+def counts_by_stage(decode_errors: dict[tuple[str, int], dict[str, int]]) -> dict[str, int]:
+    totals: dict[str, int] = defaultdict(int)
+    for (stage, _pid), counts in decode_errors.items():
+        totals[stage] += sum(counts.values())
+    return dict(totals)

@@ -1,0 +1,165 @@
+"""Every few seconds, what the run's processes hold: footprint, RSS, threads, open files, CPU, /dev/shm.
+
+The processes are the launcher and everything under it (hub and stages), found afresh at each sample,
+so a restarted stage is followed under its new pid. Every pid ever seen is kept: at the end none of
+them may still be alive (an orphan). The footprint (distinct resident pages of all of them, see
+``procfs``) needs root; without it the report has RSS only.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lanepilot.perf.procfs import LAUNCHER, children, cpu_seconds, footprint_kb, role_of
+
+PROC = Path("/proc")
+SHM = Path("/dev/shm")
+
+
+@dataclass(frozen=True)
+class ProcessReading:
+    pid: int
+    rss_kb: int
+    threads: int
+    fds: int
+    cpu_s: float
+
+
+@dataclass(frozen=True)
+class Reading:
+    t_s: float
+    processes: dict[str, ProcessReading]
+    """Role (launcher, hub, capture, ...) -> its reading."""
+    footprint_kb: int | None
+    shm_files: int
+    shm_kb: int
+
+
+@dataclass
+class ResourceLog:
+    readings: list[Reading] = field(default_factory=list)
+    pids_seen: dict[int, str] = field(default_factory=dict)
+
+
+def descendants(pid: int) -> list[int]:
+    found, todo = [], [pid]
+    while todo:
+        for child in children(todo.pop()):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _status(pid: int) -> tuple[int, int] | None:
+    """(VmRSS kB, Threads) from /proc/PID/status."""
+    try:
+        text = (PROC / str(pid) / "status").read_text()
+    except OSError:
+        return None
+    values: dict[str, int] = {}
+    for line in text.splitlines():
+        key, _, rest = line.partition(":")
+        if key in ("VmRSS", "Threads"):
+            values[key] = int(rest.split()[0])
+    if "Threads" not in values:
+        return None
+    return values.get("VmRSS", 0), values["Threads"]
+
+
+def _fds(pid: int) -> int | None:
+    try:
+        return len(os.listdir(PROC / str(pid) / "fd"))
+    except OSError:
+        return None
+
+
+def read_process(pid: int) -> ProcessReading | None:
+    status, fds, cpu = _status(pid), _fds(pid), cpu_seconds(pid)
+    if status is None or fds is None or cpu is None:
+        return None
+    return ProcessReading(pid, status[0], status[1], fds, cpu)
+
+
+def shm_usage() -> tuple[int, int]:
+    """(files, kB) of Zenoh's shared-memory segments in /dev/shm."""
+    files = kb = 0
+    try:
+        entries = list(SHM.iterdir())
+    except OSError:
+        return 0, 0
+    for entry in entries:
+        if not entry.name.endswith(".zenoh"):
+            continue
+        try:
+            kb += entry.stat().st_blocks // 2
+            files += 1
+        except OSError:
+            continue
+    return files, kb
+
+
+def alive(pid: int) -> bool:
+    """Running, and not a zombie waiting for its parent."""
+    try:
+        state = (PROC / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def tree(launcher: int) -> dict[str, int]:
+    found = {LAUNCHER: launcher}
+    for pid in descendants(launcher):
+        found[role_of(pid) or f"other-{pid}"] = pid
+    return found
+
+
+class ResourceSampler:
+    """Reads the tree under ``launcher`` every ``period_s`` on a thread of its own."""
+
+    def __init__(self, launcher: int, period_s: float, footprint: bool) -> None:
+        self.launcher = launcher
+        self.period_s = period_s
+        self.footprint = footprint
+        self.log = ResourceLog()
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="resources", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.sample()
+            self._stop.wait(self.period_s)
+
+    def sample(self) -> Reading | None:
+        now = time.monotonic()
+        pids = tree(self.launcher)
+        with self._lock:
+            for role, pid in pids.items():
+                self.log.pids_seen.setdefault(pid, role)
+        processes = {role: r for role, pid in pids.items() if (r := read_process(pid)) is not None}
+        if not processes:
+            return None
+        footprint = footprint_kb(pids.values()) if self.footprint else None
+        files, kb = shm_usage()
+        reading = Reading(now, processes, footprint, files, kb)
+        with self._lock:
+            self.log.readings.append(reading)
+        return reading
+
+    def note_pids(self) -> None:
+        """Record the tree now (before a fault kills a process, so its pid is checked at the end)."""
+        with self._lock:
+            for role, pid in tree(self.launcher).items():
+                self.log.pids_seen.setdefault(pid, role)
+
+    def stop(self) -> ResourceLog:
+        self._stop.set()
+        self._thread.join(5.0)
+        with self._lock:
+            return self.log

@@ -1,0 +1,163 @@
+"""One soak: the real ``lanepilot run`` for N minutes on the soak's Arduino, sampled, with or without chaos.
+
+The car runs as a user runs it: the default detector and camera, every stage its own process over
+Zenoh, the serial stage on a real tty (the soak's pty, with the firmware's own core behind it), which
+starts disarmed until the soak sends ``arm``. At the end the launcher is stopped like any service, and
+the soak checks that nothing of it is left. The invariants and budgets are judged on what was recorded;
+``report`` writes them down.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lanepilot.base.schema.bus import BusConfig
+from lanepilot.bus.session import open_stage_session
+from lanepilot.perf.launch import Launch, run_command
+from lanepilot.perf.runner import free_port
+from lanepilot.perf.soak.arduino import VirtualArduino, WireLog
+from lanepilot.perf.soak.chaos import Chaos, ChaosError, FaultRecord
+from lanepilot.perf.soak.faults import Schedule
+from lanepilot.perf.soak.leftovers import leaked_segments, orphans, zenoh_segments
+from lanepilot.perf.soak.probe import Probe, counts_by_stage
+from lanepilot.perf.soak.resources import ResourceLog, ResourceSampler
+from lanepilot.sim.firmware import host_library
+
+log = logging.getLogger("soak")
+
+START_TIMEOUT_S = 90.0
+FIRST_COMMAND_TIMEOUT_S = 30.0
+PROGRESS_S = 30.0
+STOP_TIMEOUT_S = 30.0
+SETTLE_S = 2.0
+
+
+class SoakError(RuntimeError):
+    """The soak could not run; the message is one line."""
+
+
+@dataclass(frozen=True)
+class SoakOptions:
+    minutes: float
+    chaos: bool
+    seed: int
+    fps: float
+    sample_s: float
+    extra: tuple[str, ...] = ()
+    """More ``lanepilot run`` flags (a preset, a topology)."""
+
+
+@dataclass
+class SoakRun:
+    options: SoakOptions
+    started_s: float
+    armed_s: float
+    ended_s: float
+    exit_code: int | None
+    wire: WireLog
+    resources: ResourceLog
+    faults: list[FaultRecord]
+    trace: Path
+    orphans: list[str]
+    leaked: list[str]
+    malformed_dropped: dict[str, int]
+    garbage_sent: int
+    log_tail: str
+    notes: list[str] = field(default_factory=list)
+
+
+def soak(options: SoakOptions, out: Path) -> SoakRun:
+    out.mkdir(parents=True, exist_ok=True)
+    run_dir = Path(tempfile.mkdtemp(prefix="lanepilot-soak-"))
+    lib = host_library()
+    arduino = VirtualArduino(run_dir / "ttyACM-soak", lib)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    vehicle = f"soak{uuid.uuid4().hex[:6]}"
+    trace = out / "trace.jsonl"
+    segments_before = zenoh_segments()
+    argv = run_command("--vehicle", vehicle, "--router", endpoint, "--trace", str(trace), "--serial", arduino.path,
+                       "--fps", f"{options.fps:g}", *options.extra)
+    log.info("soak: %s for %g min%s, seed %d", " ".join(argv[3:]), options.minutes,
+             " with chaos" if options.chaos else "", options.seed)
+    launch = Launch(argv, run_dir)
+    sampler = ResourceSampler(launch.pid, options.sample_s, footprint=os.geteuid() == 0)
+    records: list[FaultRecord] = []
+    notes: list[str] = []
+    armed_s = started = 0.0
+    try:
+        if not launch.wait_live(START_TIMEOUT_S):
+            raise SoakError(f"lanepilot did not come up:\n{launch.log_tail()}")
+        with open_stage_session(BusConfig(router_endpoint=endpoint)) as session:
+            probe = Probe(session, vehicle)
+            chaos = Chaos(launch.pid, probe, arduino, sampler, options.seed)
+            try:
+                armed_s = probe.control("arm")
+                if chaos.wait_resumed(armed_s, FIRST_COMMAND_TIMEOUT_S) is None:
+                    raise SoakError(f"no command reached the board after arm:\n{launch.log_tail()}")
+                started = time.monotonic()
+                log.info("driving %.2f s after arm", started - armed_s)
+                _drive(options, launch, chaos, sampler, started)
+                records = chaos.records
+            finally:
+                garbage_sent = probe.garbage_sent
+                malformed = _malformed(probe)
+                probe.close()
+        ended = time.monotonic()
+        code = launch.stop(STOP_TIMEOUT_S)
+    except BaseException:
+        launch.kill()
+        raise
+    finally:
+        resources = sampler.stop()
+        time.sleep(0.5)
+        arduino.close()
+    time.sleep(SETTLE_S)
+    return SoakRun(options, started, armed_s, ended, code, arduino.log, resources, records, trace,
+                   orphans(resources.pids_seen), leaked_segments(segments_before), malformed, garbage_sent,
+                   launch.log_tail(), notes)
+
+
+def _drive(options: SoakOptions, launch: Launch, chaos: Chaos, sampler: ResourceSampler, started: float) -> None:
+    deadline = started + options.minutes * 60
+    schedule = Schedule(options.seed)
+    next_progress = started + PROGRESS_S
+    next_fault = started + schedule.gap_s() if options.chaos else float("inf")
+    while (now := time.monotonic()) < deadline:
+        if launch.proc.poll() is not None:
+            raise SoakError(f"lanepilot exited with code {launch.proc.returncode}:\n{launch.log_tail()}")
+        if now >= next_progress:
+            next_progress = now + PROGRESS_S
+            _progress(now - started, options.minutes * 60, chaos, sampler)
+        if now >= next_fault and deadline - now > 15:
+            fault = schedule.next_fault()
+            try:
+                record = chaos.apply(fault)
+            except ChaosError as error:
+                log.warning("fault %s not applied: %s", fault.name, error)
+                next_fault = time.monotonic() + 1.0
+                continue
+            chaos.wait_resumed(record.recovered_s or record.ended_s)
+            next_fault = time.monotonic() + schedule.gap_s()
+        time.sleep(0.1)
+    chaos.cancel()
+
+
+def _progress(elapsed: float, total: float, chaos: Chaos, sampler: ResourceSampler) -> None:
+    readings = sampler.log.readings
+    memory = ""
+    if readings:
+        last = readings[-1]
+        kb = last.footprint_kb if last.footprint_kb is not None else sum(p.rss_kb for p in last.processes.values())
+        memory = f", {'footprint' if last.footprint_kb is not None else 'RSS'} {kb / 1024:.0f} MB"
+    log.info("soak %3.0f%% (%.0f of %.0f s): %d faults%s", 100 * elapsed / total, elapsed, total,
+             len(chaos.records), memory)
+
+
+def _malformed(probe: Probe) -> dict[str, int]:
+    return counts_by_stage(probe.decode_errors)

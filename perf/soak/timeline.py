@@ -1,0 +1,100 @@
+"""The run's trace as a timeline: latency p50 / p99, frames decided and dropped, per minute (or bin).
+
+A frame is decided when the serial stage wrote or kept its command (the launcher's trace, one line
+per frame). Keepalive lines repeat an old frame and are left out of latency. Drops are the frame ids
+the capture stage numbered that never reached a decision; a restarted capture stage numbers afresh,
+so ids are counted per run of increasing ids.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from lanepilot.perf.metrics import percentile
+
+RESTART_GAP = 30
+FRESH = ("change", "unchanged", "stop", "stale", "disarmed", "estop", "port_down")
+
+
+@dataclass(frozen=True)
+class Decided:
+    t_s: float
+    frame: int
+    latency_ms: float
+
+
+@dataclass(frozen=True)
+class Bin:
+    start_s: float
+    """Seconds since the run started."""
+    frames: int
+    dropped: int
+    p50_ms: float | None
+    p99_ms: float | None
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def read_trace(path: Path) -> list[Decided]:
+    decided: list[Decided] = []
+    if not path.exists():
+        return decided
+    with path.open() as lines:
+        for line in lines:
+            try:
+                record = json.loads(line)
+            except ValueError:
+                continue  # the last line of a trace cut by a kill
+            if record.get("reason") not in FRESH or not record.get("capture_ns"):
+                continue
+            decided.append(Decided((record["capture_ns"] + record["latency_ms"] * 1e6) / 1e9,
+                                   int(record["frame"]), float(record["latency_ms"])))
+    decided.sort(key=lambda d: d.t_s)
+    return decided
+
+
+def dropped_ids(frames: list[int]) -> int:
+    """Ids missing inside each run of frame ids, in decision order. A drop of more than ``RESTART_GAP``
+    ids below the highest seen is a restarted capture stage numbering afresh: a new run."""
+    missing = 0
+    low = high = None
+    seen: set[int] = set()
+    for frame in frames:
+        if high is not None and low is not None and frame < high - RESTART_GAP:
+            missing += high - low + 1 - len(seen)
+            low = high = None
+            seen = set()
+        low = frame if low is None else min(low, frame)
+        high = frame if high is None else max(high, frame)
+        seen.add(frame)
+    if high is not None and low is not None:
+        missing += high - low + 1 - len(seen)
+    return missing
+
+
+def bins(decided: list[Decided], start_s: float, end_s: float, width_s: float) -> list[Bin]:
+    out: list[Bin] = []
+    t = start_s
+    index = 0
+    while t < end_s:
+        inside: list[Decided] = []
+        while index < len(decided) and decided[index].t_s < t + width_s:
+            if decided[index].t_s >= t:
+                inside.append(decided[index])
+            index += 1
+        latencies = sorted(d.latency_ms for d in inside)
+        out.append(Bin(round(t - start_s, 3), len(inside), dropped_ids([d.frame for d in inside]),
+                       percentile(latencies, 0.5) if latencies else None,
+                       percentile(latencies, 0.99) if latencies else None))
+        t += width_s
+    return out
+
+
+def latency_in(decided: list[Decided], start_s: float, end_s: float) -> tuple[float, float] | None:
+    """(p50, p99) of the frames decided in [start_s, end_s)."""
+    values = sorted(d.latency_ms for d in decided if start_s <= d.t_s < end_s)
+    return (percentile(values, 0.5), percentile(values, 0.99)) if values else None
