@@ -26,6 +26,8 @@ from lanepilot.bus.session import open_stage_session
 from lanepilot.bus.wiring import HUB, SOURCE, ProcessSpec, stages_for
 from lanepilot.launch.control_latch import ControlLatch
 from lanepilot.launch.monitor import RunMonitor, StatusLine
+from lanepilot.launch.serialguard import SerialGuard
+from lanepilot.launch.shmjanitor import ShmJanitor
 from lanepilot.launch.vserial import VirtualSerialPort
 from lanepilot.stages.shell import EXIT_STARTUP
 
@@ -75,12 +77,15 @@ class Launcher:
                                                    ready_timeout_s=0.0))
             log.info("virtual serial port %s (%s)", self.vport.path, self.vport.device)
         self.config = config
+        self.guard = (SerialGuard(config.serial.port, config.serial.protocol, config.serial.keepalive_ms / 1000)
+                      if any(s.name == "serial" for s in specs) else None)
         self.config_path = self.dir / f"config-{os.getpid()}.json"
         self.config_path.write_text(dumps_json(config))
         self.hub = Managed(HUB)
         self.stages = [Managed(s) for s in specs]
         self.stop_flag = StopFlag()
         self.exit_code = 0
+        self.janitor = ShmJanitor()
 
     def _spawn(self, managed: Managed) -> None:
         cmd = [sys.executable, "-m", managed.spec.module, "--config-json", str(self.config_path)]
@@ -116,6 +121,7 @@ class Launcher:
             if self.vport is not None:
                 self.vport.close()
             self.config_path.unlink(missing_ok=True)
+            self.janitor.close()
         return self.exit_code
 
     def _start_stages(self, monitor: RunMonitor) -> None:
@@ -155,6 +161,8 @@ class Launcher:
             for managed in [self.hub, *self.stages]:
                 if self._reap(managed, now):
                     return
+            if self.guard is not None:
+                self.guard.watch(self._serial_pid(), now)
             if self.status and now >= next_status:
                 next_status = now + self.config.launcher.status_interval_s
                 port_value = self.vport.last_value if self.vport else None
@@ -172,6 +180,10 @@ class Launcher:
         if managed.proc is None or (code := managed.proc.poll()) is None:
             return False
         managed.exit_codes.append(code)
+        if code < 0:
+            self.janitor.sweep_soon()
+        if managed.spec.name == "serial" and self.guard is not None:
+            self.guard.stage_died(code)
         if managed.spec.name == SOURCE and code == 0:
             log.info("source finished; draining")
             time.sleep(DRAIN_S)
@@ -214,20 +226,14 @@ class Launcher:
             if managed.spec.name == "serial":
                 self._stop_process(managed)
                 code = managed.proc.returncode if managed.proc is not None else None
-                if code is not None and code < 0 and self.vport is None:
-                    self._fallback_stop()
+                if code is not None and code < 0 and self.guard is not None:
+                    self.guard.stage_died(code)
 
-    def _fallback_stop(self) -> None:
-        """The serial stage died without its own stop: write one from here."""
-        from lanepilot.base.protocol import STOP_VALUE, Encoder
-        from lanepilot.stages.serial.port import PortLink
-
-        cfg = self.config.serial
-        link = PortLink(cfg.port, cfg.baud, cfg.write_timeout_s, 0.0, cfg.reconnect_max_s)
-        if link.try_open(time.monotonic()):
-            link.write(Encoder(cfg.protocol).encode(STOP_VALUE))
-            link.close()
-            log.warning("serial stage was killed; the launcher wrote the stop")
+    def _serial_pid(self) -> int | None:
+        for managed in self.stages:
+            if managed.spec.name == "serial" and managed.proc is not None and managed.proc.poll() is None:
+                return managed.proc.pid
+        return None
 
 
 def publish_control(config: AppConfig, command: str, origin: str) -> None:

@@ -1,0 +1,103 @@
+"""Removes the Zenoh shared-memory segments a killed stage leaves in /dev/shm.
+
+A stage that exits normally removes its own segments; one that is killed cannot, and its segments
+(megabytes each) stay in /dev/shm, which on a Pi is RAM, until the next reboot. After a stage dies and
+when the launcher stops, a sweep on a thread of its own removes every Zenoh segment that appeared
+while the launcher ran and that no live process has mapped any more. A segment younger than a
+second is left alone, in case its creator has not mapped it yet. Removing the name never disturbs a
+process that still has the segment mapped; only the name goes.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from pathlib import Path
+
+log = logging.getLogger("launcher")
+
+PROC = Path("/proc")
+SHM = Path("/dev/shm")
+SUFFIX = ".zenoh"
+MIN_AGE_S = 1.0
+
+
+def mapped_segments() -> set[str]:
+    """Names of the /dev/shm files any live process has mapped."""
+    names: set[str] = set()
+    for entry in PROC.iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            maps = (entry / "maps").read_text()
+        except OSError:
+            continue
+        for line in maps.splitlines():
+            if "/dev/shm/" in line:
+                names.add(line.rsplit("/", 1)[-1].split(" ")[0])
+    return names
+
+
+def orphaned_segments(since_wall_s: float, now_wall_s: float, min_age_s: float = MIN_AGE_S) -> list[Path]:
+    candidates = []
+    try:
+        entries = list(SHM.iterdir())
+    except OSError:
+        return []
+    for entry in entries:
+        if not entry.name.endswith(SUFFIX):
+            continue
+        try:
+            mtime = entry.stat().st_mtime
+        except OSError:
+            continue
+        if since_wall_s <= mtime <= now_wall_s - min_age_s:
+            candidates.append(entry)
+    if not candidates:
+        return []
+    mapped = mapped_segments()
+    return [c for c in candidates if c.name not in mapped]
+
+
+class ShmJanitor:
+    def __init__(self) -> None:
+        self.started_wall_s = time.time()
+        self.removed: list[str] = []
+        self._thread: threading.Thread | None = None
+        self._again = threading.Event()
+
+    def sweep_soon(self) -> None:
+        """After a stage died: sweep on a thread (a second later, so its segments are old enough)."""
+        if self._thread is not None and self._thread.is_alive():
+            self._again.set()
+            return
+        self._thread = threading.Thread(target=self._later, name="shm-janitor", daemon=True)
+        self._thread.start()
+
+    def _later(self) -> None:
+        while True:
+            time.sleep(MIN_AGE_S)
+            self.sweep()
+            if not self._again.is_set():
+                return
+            self._again.clear()
+
+    def sweep(self, min_age_s: float = MIN_AGE_S) -> list[str]:
+        removed = []
+        for path in orphaned_segments(self.started_wall_s, time.time(), min_age_s):
+            try:
+                path.unlink()
+            except OSError:
+                continue
+            removed.append(path.name)
+        if removed:
+            log.info("removed %d shared-memory segment(s) left by a killed process", len(removed))
+            self.removed.extend(removed)
+        return removed
+
+    def close(self) -> None:
+        """The last sweep, once every process of the run is gone."""
+        if self._thread is not None:
+            self._thread.join(5.0)
+        self.sweep(min_age_s=0.0)
