@@ -375,6 +375,11 @@ symlink() {
   ln -s "$1" "$2"
 }
 
+# Booted with systemd, as opposed to a chroot or an image being built (the test Debian maintainer scripts
+# use); there daemon-reload and udevadm control have no daemon to talk to and fail.
+systemd_running() { [ -d "$(p /run/systemd/system)" ]; }
+udev_running() { [ -e "$(p /run/udev/control)" ]; }
+
 # ---- files ----------------------------------------------------------------------------------------------
 
 # install_file SRC DEST MODE: copy when the content or mode differs.
@@ -421,8 +426,12 @@ config() {
 udev_rule() {
   [ "$HAS_ARDUINO" = 1 ] || return 0
   if install_file "$DEPLOY_DIR/udev/99-lanepilot-arduino.rules" "$UDEV_RULE" 644; then
-    act "reload udev rules" udevadm control --reload-rules
-    act "apply them to serial ports already plugged in" udevadm trigger --subsystem-match=tty --action=add
+    if udev_running; then
+      act "reload udev rules" udevadm control --reload-rules
+      act "apply them to serial ports already plugged in" udevadm trigger --subsystem-match=tty --action=add
+    else
+      ok "udev is not running (a chroot or an image being built): the rule applies from the next boot"
+    fi
   fi
 }
 
@@ -501,7 +510,11 @@ unit() {
   local other systemctl=(systemctl)
   [ -n "$ROOT" ] && systemctl+=("--root=$ROOT")
   if install_file "$DEPLOY_DIR/systemd/$UNIT" "$UNIT_DIR/$UNIT" 644; then
-    act "make systemd read the new unit" systemctl daemon-reload
+    if systemd_running; then
+      act "make systemd read the new unit" systemctl daemon-reload
+    else
+      ok "systemd is not running (a chroot or an image being built): the unit is read at the next boot"
+    fi
   fi
   # One launcher per board: a board that changes role leaves its old unit disabled.
   for other in "${ALL_UNITS[@]}"; do

@@ -92,6 +92,10 @@ class Pi:
         for d in (self.root / "boot/firmware", self.state / "pkgs", self.tmpdir, bin_dir):
             d.mkdir(parents=True)
         (self.root / "boot/firmware/cmdline.txt").write_text(CMDLINE)
+        # A booted Pi: systemd and udev are running (their markers; a chroot has neither).
+        (self.root / "run/systemd/system").mkdir(parents=True)
+        (self.root / "run/udev").mkdir(parents=True)
+        (self.root / "run/udev/control").touch()
         # A stock Raspberry Pi OS Lite already has these.
         for pkg in ("python3-venv",):
             (self.state / "pkgs" / pkg).touch()
@@ -352,6 +356,17 @@ def test_changed_unit_is_reinstalled_and_reloaded(pi: Pi) -> None:
     assert pi.path("/etc/systemd/system/lanepilot.service").read_bytes() == (
         DEPLOY / "systemd/lanepilot.service").read_bytes()
     assert ["daemon-reload"] in result.called("systemctl")
+
+
+def test_in_a_chroot_nothing_talks_to_systemd_or_udev(pi: Pi) -> None:
+    """Installing into an image or an emulated root (deploy/arm64-root.sh): no daemons run there, so
+    daemon-reload and udevadm control would fail; the unit is still installed and enabled."""
+    shutil.rmtree(pi.path("/run"))
+    result = pi.run()
+    assert result.rc == 0, result.err
+    assert ["daemon-reload"] not in result.called("systemctl") and result.called("udevadm") == []
+    assert pi.enabled("lanepilot.service") and pi.path("/etc/udev/rules.d/99-lanepilot-arduino.rules").is_file()
+    assert "systemd is not running" in result.out and "udev is not running" in result.out
 
 
 def test_role_change_disables_the_old_unit(pi: Pi) -> None:
