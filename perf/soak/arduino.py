@@ -1,10 +1,10 @@
 """The soak's Arduino: a pty the serial stage opens as its port, with the firmware's own core behind it.
 
-Every byte the serial stage writes is read here, stamped, decoded by lanepilot's decoder (the wire
-log the invariants are checked on) and fed to the firmware's host build (``liblpcore.so``) on the
-wall clock, which is ticked every few milliseconds like the sketch's loop. So what the soak judges is
-what a real board would do with those bytes: whether its motors are on, and whether any byte was one
-the firmware had to reject.
+Every byte the serial stage writes is read here, stamped, parsed strictly (every line must be a
+whole valid frame; this is the wire log the invariants are checked on) and fed to the firmware's
+host build (``liblpcore.so``) on the wall clock, which is ticked every few milliseconds like the
+sketch's loop. So what the soak judges is what a real board would do with those bytes: whether its
+motors are on, and whether any byte was one it had to reject.
 
 Like an Uno on USB, the board greets (``LP READY``) only once the port is opened and after a boot
 delay, so the serial stage's wait for the firmware is exercised on every reopen. ``unplug`` takes the
@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lanepilot.base.protocol import Decoder
+from lanepilot.base.protocol import CONFIG_START, START, TERMINATOR, crc16, encode_framed, encode_paper
 from lanepilot.base.pty import Pty
 from lanepilot.firmware.hostlib import HostCore
 
@@ -156,11 +156,13 @@ class VirtualArduino:
                 self.log.early_bytes += len(data)  # the bootloader's, lost
                 return
             before = _rejections(board)
-            for value in board.decoder.feed(data):
-                self.log.values.append((now, value))
+            values, stray = board.framer.feed(data)
+            self.log.values.extend((now, value) for value in values)
             board.core.feed(data, _ms(now))
+            if stray:
+                self.log.unsafe.append((now, f"bytes that are no frame: {stray[:40]!r}"))
             if (after := _rejections(board)) != before:
-                self.log.unsafe.append((now, f"rejected bytes: {before} -> {after}"))
+                self.log.unsafe.append((now, f"the firmware rejected bytes: {before} -> {after}"))
 
     def _tick(self, board: _Board, now: float) -> None:
         with self._lock:
@@ -194,22 +196,66 @@ class _Board:
         self.protocol = protocol
         self.opened = False
         self.core = HostCore(lib, protocol=protocol, now_ms=_ms(time.monotonic()))
-        self.decoder = Decoder(protocol)
+        self.framer = StrictFramer(protocol)
         self.boots_at: float | None = None
         self.greeted = False
 
     def reset(self, lib: Path, boots_at: float) -> None:
         self.core.close()
         self.core = HostCore(lib, protocol=self.protocol, now_ms=_ms(time.monotonic()))
-        self.decoder = Decoder(self.protocol)
+        self.framer = StrictFramer(self.protocol)
         self.boots_at = boots_at
         self.greeted = False
 
 
-def _rejections(board: _Board) -> tuple[int, int, int, int, int]:
-    stats = board.decoder.stats
+def _rejections(board: _Board) -> tuple[int, int]:
     counters = board.core.counters()
-    return stats.bad_crc, stats.resyncs, stats.invalid, counters["crc_errors"], counters["discards"]
+    return counters["crc_errors"], counters["discards"]
+
+
+class StrictFramer:
+    """Splits the stream into lines, each of which must be exactly a frame lanepilot's encoder writes.
+
+    The firmware (and lanepilot's decoder) skip stray bytes between frames without a count; the soak
+    must see every one of them, so here a line that is not a whole valid frame is returned as stray.
+    """
+
+    def __init__(self, protocol: str) -> None:
+        self.protocol = protocol
+        self._buf = bytearray()
+
+    def feed(self, data: bytes) -> tuple[list[int], bytes]:
+        self._buf += data
+        values: list[int] = []
+        stray = bytearray()
+        while (end := self._buf.find(TERMINATOR)) >= 0:
+            line = bytes(self._buf[:end + 1])
+            del self._buf[:end + 1]
+            value = self._value(line)
+            if value is None and not self._config(line):
+                stray += line
+            elif value is not None:
+                values.append(value)
+        return values, bytes(stray)
+
+    def _value(self, line: bytes) -> int | None:
+        try:
+            if self.protocol == "paper":
+                value = int(line[:-1])
+                return value if encode_paper(value) == line else None
+            value, seq = int(line[3:5]), int(line[1:3], 16)
+            return value if line[:1] == START and encode_framed(value, seq) == line else None
+        except ValueError:
+            return None
+
+    def _config(self, line: bytes) -> bool:
+        if self.protocol != "framed" or line[:1] != CONFIG_START or len(line) < 10:
+            return False
+        body, crc = line[1:-5], line[-5:-1]
+        try:
+            return int(crc, 16) == crc16(body)
+        except ValueError:
+            return False
 
 
 def _ms(t_s: float) -> int:

@@ -1,0 +1,68 @@
+"""The soak's timeline and budgets on made-up traces and readings."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from lanepilot.perf.soak.budgets import drop_check, growth_checks, latency_check, memory_check, windows
+from lanepilot.perf.soak.resources import ProcessReading, Reading
+from lanepilot.perf.soak.timeline import bins, dropped_ids, read_trace
+
+
+def test_dropped_ids_count_gaps_and_a_restarted_capture_is_not_a_gap() -> None:
+    assert dropped_ids([1, 2, 3, 4]) == 0
+    assert dropped_ids([1, 2, 5, 6]) == 2
+    assert dropped_ids([3, 2, 4]) == 0  # decided out of order
+    assert dropped_ids([900, 901, 903, 1, 2, 4]) == 2  # capture restarted and numbers afresh
+
+
+def test_the_trace_becomes_bins_without_keepalives(tmp_path: Path) -> None:
+    trace = tmp_path / "trace.jsonl"
+    lines = []
+    for frame in range(1, 121):
+        if frame == 50:
+            continue  # dropped
+        capture_ns = int(frame / 30 * 1e9)
+        lines.append({"frame": frame, "capture_ns": capture_ns, "latency_ms": 10.0 + frame % 10, "reason": "change"})
+    lines.append({"frame": 120, "capture_ns": int(4.05e9), "latency_ms": 900.0, "reason": "keepalive"})
+    trace.write_text("\n".join(json.dumps(x) for x in lines) + "\n{\"frame\": 1")
+    decided = read_trace(trace)
+    assert len(decided) == 119
+    timeline = bins(decided, 0.0, 4.0, 2.0)
+    assert [b.frames for b in timeline] == [58, 60]
+    assert timeline[0].dropped == 1 and timeline[1].dropped == 0
+    assert timeline[0].p50_ms is not None and 10 <= timeline[0].p50_ms <= 19
+    assert timeline[1].p99_ms == 19.0
+
+
+def _reading(t: float, kb: int, fds: int, threads: int = 10) -> Reading:
+    return Reading(t, {"tracking": ProcessReading(1, kb, threads, fds, 0.0)}, kb, 3, 100)
+
+
+def test_short_runs_scale_their_windows_and_keep_them_apart() -> None:
+    spans = windows(0.0, 180.0)
+    assert spans.first[0] == 30.0 and spans.first[1] <= spans.last[0]
+    long = windows(0.0, 1800.0)
+    assert long.first == (60.0, 360.0) and long.last == (1500.0, 1800.0)
+
+
+def test_memory_growth_and_growing_files_are_caught() -> None:
+    spans = windows(0.0, 600.0)
+    flat = [_reading(t, 100_000, 20) for t in range(0, 600, 5)]
+    assert memory_check(flat, spans).ok
+    assert all(c.ok for c in growth_checks(flat, spans))
+    growing = [_reading(t, 100_000 + 40 * t, 20 + t // 30) for t in range(0, 600, 5)]
+    assert not memory_check(growing, spans).ok
+    fds, threads = growth_checks(growing, spans)
+    assert not fds.ok and "tracking" in fds.measured
+    assert threads.ok
+
+
+def test_latency_and_drop_budgets() -> None:
+    assert latency_check((10.0, 20.0), (10.5, 23.9)).ok
+    assert not latency_check((10.0, 20.0), (10.5, 24.5)).ok
+    assert not latency_check(None, (1.0, 2.0)).ok
+    assert drop_check(100_000, 100).ok
+    assert not drop_check(100_000, 101).ok
+    assert not drop_check(0, 0).ok
