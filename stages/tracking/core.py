@@ -38,8 +38,7 @@ started with it. Straight detections give straight tracked lanes, exactly as bef
 Pixel-valued parameters are given for a 320-pixel-wide frame (the paper's) and scaled by
 ``width / 320``.
 
-The Kalman filters are ``kalman.KalmanFilter``, filterpy's predict and update in numpy alone: filterpy
-itself loads scipy (about 1 s of the stage's start-up) for helpers the tracker never calls.
+Importing this module imports filterpy, which loads scipy (about 1 s); only this stage needs it.
 """
 
 from __future__ import annotations
@@ -51,12 +50,12 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
+from filterpy.kalman import KalmanFilter
 
 from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
 
 from ..hough.curves import Curve
 from ..lanes import Line, rho_theta_through
-from .kalman import KalmanFilter
 
 __all__ = ["LaneTrack", "LaneTracker", "SideStatus", "TrackOutput", "TrackingParams"]
 
