@@ -5,6 +5,7 @@ what it needs to drive again (a killed process's liveliness token back, SIGCONT 
 the hog gone, ``arm`` sent). The executor then waits for commands to come back on the wire before
 the next quiet gap, so faults never pile up unseen; a companion fault (hog or garbage) runs beside the
 main one on a thread. The times go to ``FaultRecord``; the invariants are judged later, on the wire.
+Every wait ends early when ``stop`` is set (the soak was interrupted), and every fault is undone.
 """
 
 from __future__ import annotations
@@ -59,17 +60,14 @@ class ChaosError(RuntimeError):
 
 class Chaos:
     def __init__(self, launcher_pid: int, probe: Probe, arduino: VirtualArduino, sampler: ResourceSampler,
-                 seed: int) -> None:
+                 seed: int, stop: threading.Event | None = None) -> None:
         self.launcher_pid = launcher_pid
         self.probe = probe
         self.arduino = arduino
         self.sampler = sampler
         self.rng = random.Random(seed ^ 0x5EED)
         self.records: list[FaultRecord] = []
-        self._stop = threading.Event()
-
-    def cancel(self) -> None:
-        self._stop.set()
+        self._stop = stop or threading.Event()
 
     def apply(self, fault: Fault) -> FaultRecord:
         """Apply ``fault`` (and its companion), undo it, and return its times."""

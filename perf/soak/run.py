@@ -17,6 +17,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lanepilot.base.lifecycle import StopFlag
 from lanepilot.base.schema.bus import BusConfig
 from lanepilot.bus.session import open_stage_session
 from lanepilot.perf.launch import Launch, run_command
@@ -69,6 +70,8 @@ class SoakRun:
     malformed_dropped: dict[str, int]
     garbage_sent: int
     log_tail: str
+    interrupted: bool = False
+    """Stopped early by SIGINT or SIGTERM: the report covers what ran, and the soak fails."""
     notes: list[str] = field(default_factory=list)
 
 
@@ -85,6 +88,7 @@ def soak(options: SoakOptions, out: Path) -> SoakRun:
                        "--fps", f"{options.fps:g}", *options.extra)
     log.info("soak: %s for %g min%s, seed %d", " ".join(argv[3:]), options.minutes,
              " with chaos" if options.chaos else "", options.seed)
+    stop = StopFlag()
     launch = Launch(argv, run_dir)
     sampler = ResourceSampler(launch.pid, options.sample_s, footprint=os.geteuid() == 0)
     records: list[FaultRecord] = []
@@ -95,14 +99,14 @@ def soak(options: SoakOptions, out: Path) -> SoakRun:
             raise SoakError(f"lanepilot did not come up:\n{launch.log_tail()}")
         with open_stage_session(BusConfig(router_endpoint=endpoint)) as session:
             probe = Probe(session, vehicle)
-            chaos = Chaos(launch.pid, probe, arduino, sampler, options.seed)
+            chaos = Chaos(launch.pid, probe, arduino, sampler, options.seed, stop.event)
             try:
                 armed_s = probe.control("arm")
                 if chaos.wait_resumed(armed_s, FIRST_COMMAND_TIMEOUT_S) is None:
                     raise SoakError(f"no command reached the board after arm:\n{launch.log_tail()}")
                 started = time.monotonic()
                 log.info("driving %.2f s after arm", started - armed_s)
-                _drive(options, launch, chaos, sampler, started)
+                _drive(options, launch, chaos, sampler, started, stop)
                 records = chaos.records
             finally:
                 garbage_sent = probe.garbage_sent
@@ -120,15 +124,19 @@ def soak(options: SoakOptions, out: Path) -> SoakRun:
     time.sleep(SETTLE_S)
     return SoakRun(options, started, armed_s, ended, code, arduino.log, resources, records, trace,
                    orphans(resources.pids_seen), leaked_segments(segments_before), malformed, garbage_sent,
-                   launch.log_tail(), notes)
+                   launch.log_tail(), stop.is_set(), notes)
 
 
-def _drive(options: SoakOptions, launch: Launch, chaos: Chaos, sampler: ResourceSampler, started: float) -> None:
+def _drive(options: SoakOptions, launch: Launch, chaos: Chaos, sampler: ResourceSampler, started: float,
+           stop: StopFlag) -> None:
     deadline = started + options.minutes * 60
     schedule = Schedule(options.seed)
     next_progress = started + PROGRESS_S
     next_fault = started + schedule.gap_s() if options.chaos else float("inf")
     while (now := time.monotonic()) < deadline:
+        if stop.is_set():
+            log.warning("soak interrupted after %.0f s; stopping lanepilot and writing the report", now - started)
+            break
         if launch.proc.poll() is not None:
             raise SoakError(f"lanepilot exited with code {launch.proc.returncode}:\n{launch.log_tail()}")
         if now >= next_progress:
@@ -144,8 +152,7 @@ def _drive(options: SoakOptions, launch: Launch, chaos: Chaos, sampler: Resource
                 continue
             chaos.wait_resumed(record.recovered_s or record.ended_s)
             next_fault = time.monotonic() + schedule.gap_s()
-        time.sleep(0.1)
-    chaos.cancel()
+        stop.wait(0.1)
 
 
 def _progress(elapsed: float, total: float, chaos: Chaos, sampler: ResourceSampler) -> None:

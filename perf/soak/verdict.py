@@ -57,6 +57,9 @@ def judge(run: SoakRun) -> Verdict:
     checks += exit_checks(run.orphans, run.leaked, last_value,
                           unsafe_outside(run.faults, run.wire.unsafe, run.ended_s))
     checks.append(Check("launcher exit code", "0", str(run.exit_code), run.exit_code == 0))
+    checks.append(Check("ran its full length", f"{run.options.minutes:g} min",
+                        f"{(run.ended_s - run.started_s) / 60:.1f} min{' (interrupted)' if run.interrupted else ''}",
+                        not run.interrupted))
     summary = {
         "minutes": run.options.minutes, "chaos": run.options.chaos, "seed": run.options.seed, "fps": run.options.fps,
         "frames_decided": frames, "frames_dropped": dropped,
