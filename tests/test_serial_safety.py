@@ -120,6 +120,38 @@ def test_emergency_stop_survives_a_restart_of_the_serial_stage(tmp_path: Path, p
         run.close()
 
 
+@pytest.mark.slow
+def test_the_launcher_writes_the_stop_when_the_serial_stage_is_frozen_or_killed(tmp_path: Path,
+                                                                               pty: TestPty) -> None:
+    run = Run(tmp_path, serial=pty)
+    try:
+        run.wait_up()
+        assert pty.wait_for(lambda v: sum(1 for _, x in v if x != 0) >= 10, 20), run.stderr()
+        serial_pid = run.children()["serial"]
+        os.kill(serial_pid, signal.SIGSTOP)
+        frozen_at = time.monotonic()
+        try:
+            # Nothing but the launcher can write while the stage is frozen: any value now is its own.
+            assert pty.wait_for(lambda v: sum(1 for t, x in v if t > frozen_at + 0.05 and x == 0) >= 3, 10), \
+                run.stderr()
+            late = [x for t, x in pty.snapshot() if t > frozen_at + 0.05]
+            assert set(late) == {0}, f"a frozen serial stage's port carried {sorted(set(late))}"
+        finally:
+            os.kill(serial_pid, signal.SIGCONT)
+        thawed = time.monotonic()
+        assert pty.wait_for(lambda v: any(t > thawed and x != 0 for t, x in v), 10), "no driving after SIGCONT"
+        os.kill(serial_pid, signal.SIGKILL)
+        killed = time.monotonic()
+        assert pty.wait_for(lambda v: any(t > killed for t, _ in v), 10), "nothing on the wire after the kill"
+        first = next(x for t, x in pty.snapshot() if t > killed)
+        assert first == 0, f"the first command after the serial stage died was {first}, not a stop"
+        assert "the launcher wrote a stop" in run.stderr()
+        assert pty.wait_for(lambda v: any(t > killed and x != 0 for t, x in v), 30), "never drove again"
+    finally:
+        run.stop()
+        run.close()
+
+
 def test_in_process_mode_runs_the_keepalive_and_the_stale_stop(tmp_path: Path, pty: TestPty) -> None:
     """At 4 fps with a 150 ms stale timeout, each 250 ms gap holds a keepalive of the value (at 100 ms)
     and a stale stop (at 150 ms): only a tick between frames can write them."""
