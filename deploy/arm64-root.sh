@@ -130,6 +130,7 @@ unmount_all() {
   MOUNTED=()
 }
 trap unmount_all EXIT
+trap 'exit 130' INT TERM
 
 bootstrap() {
   if [ "$FRESH" = 1 ] && [ -d "$ROOT" ]; then
@@ -183,6 +184,21 @@ mount_root() {
   mount_on tmpfs mode=1777,nosuid,nodev "$ROOT/dev/shm"
   mount_on tmpfs mode=0755,nosuid,nodev "$ROOT/run"
   cp -L /etc/resolv.conf "$ROOT/etc/resolv.conf"
+  trust_host_cas
+}
+
+# The root reaches the network through this machine. Where this machine's TLS goes through a proxy with its
+# own CA (added to /usr/local/share/ca-certificates, as Debian has local CAs added), the root must trust the
+# same CAs, or pip fails with "certificate verify failed" before it sees a single wheel.
+trust_host_cas() {
+  local local_cas=/usr/local/share/ca-certificates
+  compgen -G "$local_cas/*.crt" >/dev/null || return 0
+  if ! diff -qr "$local_cas" "$ROOT$local_cas" >/dev/null 2>&1; then
+    mkdir -p "$ROOT$local_cas"
+    cp -L "$local_cas"/*.crt "$ROOT$local_cas/"
+    in_root update-ca-certificates >/dev/null
+    say "the root trusts this machine's local CA certificates too ($(find "$local_cas" -name '*.crt' | wc -l))"
+  fi
 }
 
 copy_checkout() {
@@ -213,7 +229,7 @@ wheels() {
   while IFS= read -r req; do
     [ -n "$req" ] || continue
     if out=$(in_root /var/tmp/wheel-check/bin/python -m pip download --disable-pip-version-check --no-input \
-      --only-binary=:all: --dest /var/tmp/wheel-check/dl "$req" 2>&1); then
+      --retries 1 --only-binary=:all: --dest /var/tmp/wheel-check/dl "$req" 2>&1); then
       say "aarch64 wheels found: $req"
     else
       name=$(printf '%s\n' "$out" | sed -n 's/.*No matching distribution found for \(.*\)$/\1/p' | tail -n 1)
