@@ -37,9 +37,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with session:
         token = session.liveliness().declare_token(alive_key(config.vehicle, "hub"))
+        # Every hub's token is "hub", so on two boards one hub's restart is hidden by the other's; the
+        # board's own name tells them apart (the soak waits for it after killing one).
+        board_token = session.liveliness().declare_token(alive_key(config.vehicle, f"hub-{config.bus.board}"))
         log.info("zenoh %s listening on %s", "router" if config.bus.topology == "router" else "seed peer",
                  ", ".join([config.bus.router_endpoint, *config.bus.extra_listen]))
         stop.wait(None)
+        board_token.undeclare()
         token.undeclare()
     return 0
 

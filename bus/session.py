@@ -165,7 +165,8 @@ def access_control_dict() -> dict[str, Any]:
 
     - ``local`` (anything on loopback: the board's own stages and tools) and ``board-b`` may do anything.
     - ``board-a`` may read everything (subscribe, query, liveliness); put only frames, edges and the stats
-      of its own stages (capture, preprocess); hold the liveliness tokens of those stages; and serve their
+      of its own stages (capture, preprocess); hold the liveliness tokens of those stages and of its own hub
+      (``hub-A``, so board B sees board A's hub restart; never ``hub`` or ``hub-B``); and serve their
       parameters: declare the queryable ``params/<stage>``, reply to it, and put ``params/<stage>/result``,
       the answer to a change, so ``lanepilot param`` on board B reads and sets board A's values. It may
       never put on any stage's ``params/<stage>/set``, nor on lanes, steering, control, decisions or
@@ -189,7 +190,7 @@ def access_control_dict() -> dict[str, Any]:
             {"id": "board-a-publish", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
              "key_exprs": board_a_publishes()},
             {"id": "board-a-alive", "permission": "allow", "flows": ["ingress"], "messages": ["liveliness_token"],
-             "key_exprs": [alive_key("*", stage) for stage in own]},
+             "key_exprs": [alive_key("*", stage) for stage in own] + [alive_key("*", "hub-A")]},
             {"id": "board-a-serve-params", "permission": "allow", "flows": ["ingress"],
              "messages": ["declare_queryable", "reply"], "key_exprs": [f"{PARAMS_ROOT}/{stage}" for stage in own]},
             {"id": "board-a-param-results", "permission": "allow", "flows": ["ingress"], "messages": ["put"],

@@ -47,7 +47,8 @@ STAGES = ("capture", "preprocess", "hough", "tracking", "serial")
 READ = ("declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query")
 WRITE = ("put", "delete", "declare_queryable", "reply", "liveliness_token")
 EVERY_KEY = [t.key(V) for t in TOPICS.values() if t is not TOPICS["stats"]]
-EVERY_KEY += [stats_key(V, s) for s in STAGES] + [alive_key(V, s) for s in (*STAGES, "hub", "view-renderer")]
+EVERY_KEY += [stats_key(V, s) for s in STAGES]
+EVERY_KEY += [alive_key(V, s) for s in (*STAGES, "hub", "hub-A", "hub-B", "view-renderer")]
 EVERY_KEY += [params_key(V, s) + tail for s in STAGES for tail in ("", "/set", "/result")]
 EVERY_KEY += [f"lanepilot/{V}/control/state"]
 
@@ -108,7 +109,7 @@ def test_board_a_publishes_only_what_board_b_reads_from_it(acl: dict[str, Any]) 
 
 def test_board_a_serves_and_holds_tokens_for_its_own_stages_only(acl: dict[str, Any]) -> None:
     tokens = {key for key in EVERY_KEY if allowed(acl, "board-a", "ingress", "liveliness_token", key)}
-    assert tokens == {alive_key(V, "capture"), alive_key(V, "preprocess")}
+    assert tokens == {alive_key(V, "capture"), alive_key(V, "preprocess"), alive_key(V, "hub-A")}
     for message in ("declare_queryable", "reply"):
         served = {key for key in EVERY_KEY if allowed(acl, "board-a", "ingress", message, key)}
         assert served == {params_key(V, "capture"), params_key(V, "preprocess")}, message

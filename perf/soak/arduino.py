@@ -79,7 +79,9 @@ class VirtualArduino:
     def plug(self) -> None:
         """A fresh board at the port's path: reset, motors off, greeting once the port is opened."""
         with self._lock:
-            self._board = _Board(Pty(self.link, hold_slave=False), self.lib, self.protocol)
+            # Non-blocking, as a UART: when the stage does not read, the board's lines are lost, and the
+            # board never stops reading what the stage writes.
+            self._board = _Board(Pty(self.link, hold_slave=False, nonblocking=True), self.lib, self.protocol)
             self.log.plugs.append(time.monotonic())
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, name="arduino", daemon=True)

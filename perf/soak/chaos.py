@@ -22,6 +22,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from lanepilot.perf.netns import Host
+from lanepilot.perf.soak.agent import RemoteProbe
 from lanepilot.perf.soak.arduino import VirtualArduino
 from lanepilot.perf.soak.faults import (
     DISARM,
@@ -30,10 +32,13 @@ from lanepilot.perf.soak.faults import (
     HOG,
     KILL,
     KILL_HUB,
+    LINK_CUT,
     PAUSE,
     PORT,
+    THROTTLE,
     Fault,
 )
+from lanepilot.perf.soak.pipeline import throttle
 from lanepilot.perf.soak.probe import Probe
 from lanepilot.perf.soak.resources import ResourceSampler, tree
 
@@ -59,9 +64,11 @@ class ChaosError(RuntimeError):
 
 
 class Chaos:
-    def __init__(self, launcher_pid: int, probe: Probe, arduino: VirtualArduino, sampler: ResourceSampler,
-                 seed: int, stop: threading.Event | None = None) -> None:
-        self.launcher_pid = launcher_pid
+    def __init__(self, launchers: dict[str, int], probe: Probe | RemoteProbe, arduino: VirtualArduino,
+                 sampler: ResourceSampler, seed: int, stop: threading.Event | None = None,
+                 link_host: Host | None = None) -> None:
+        self.launchers = launchers
+        self.link_host = link_host
         self.probe = probe
         self.arduino = arduino
         self.sampler = sampler
@@ -102,20 +109,25 @@ class Chaos:
 
     def _action(self, kind: str) -> Callable[[Fault, FaultRecord], None]:
         return {KILL: self._kill, KILL_HUB: self._kill, PAUSE: self._pause, PORT: self._port,
-                GARBAGE: self._garbage, HOG: self._hog, ESTOP: self._hold, DISARM: self._hold}[kind]
+                GARBAGE: self._garbage, HOG: self._hog, ESTOP: self._hold, DISARM: self._hold,
+                LINK_CUT: self._link, THROTTLE: self._link}[kind]
 
-    def _pid(self, role: str) -> int:
-        pid = tree(self.launcher_pid).get(role)
-        if pid is None:
-            raise ChaosError(f"{role} is not running")
-        return pid
+    def _pid(self, target: str) -> int:
+        """The pid of ``role`` or ``role@board``, found afresh (a restarted process has a new one)."""
+        role, _, board = target.partition("@")
+        for name, launcher in self.launchers.items():
+            if board and name != board:
+                continue
+            if (pid := tree(launcher).get(role)) is not None:
+                return pid
+        raise ChaosError(f"{target} is not running")
 
     def _kill(self, fault: Fault, record: FaultRecord) -> None:
         pid = self._pid(fault.target)
         record.started_s = time.monotonic()
         os.kill(pid, signal.SIGKILL)
         record.notes.append(f"pid {pid}")
-        record.recovered_s = self.probe.wait_up(fault.target, record.started_s, RESTART_WAIT_S)
+        record.recovered_s = self.probe.wait_up(_alive_name(fault.target), record.started_s, RESTART_WAIT_S)
 
     def _pause(self, fault: Fault, record: FaultRecord) -> None:
         pid = self._pid(fault.target)
@@ -155,6 +167,24 @@ class Chaos:
         record.notes.append(f"{len(hogs)} busy processes")
         record.recovered_s = time.monotonic()
 
+    def _link(self, fault: Fault, record: FaultRecord) -> None:
+        host = self.link_host
+        if host is None:
+            raise ChaosError("link faults need two boards")
+        record.started_s = time.monotonic()
+        if fault.kind == LINK_CUT:
+            host.link(False)
+        else:
+            throttle(host, True)
+        try:
+            self._stop.wait(fault.duration_s)
+        finally:
+            if fault.kind == LINK_CUT:
+                host.link(True)
+            else:
+                throttle(host, False)
+        record.recovered_s = time.monotonic()
+
     def _hold(self, fault: Fault, record: FaultRecord) -> None:
         record.started_s = self.probe.control(fault.kind)
         try:
@@ -167,3 +197,9 @@ class Chaos:
             (self._garbage if fault.kind == GARBAGE else self._hog)(fault, FaultRecord(fault, time.monotonic()))
         except Exception as error:  # noqa: BLE001 - a companion's failure is noted, never fatal
             record.notes.append(f"companion failed: {error}")
+
+
+def _alive_name(target: str) -> str:
+    """The liveliness token that says ``target`` is back: a hub on two boards has its board's own."""
+    role, _, board = target.partition("@")
+    return f"{role}-{board}" if board else role

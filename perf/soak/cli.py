@@ -25,6 +25,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--chaos", action="store_true", help="inject faults: kills, freezes, hub, port, garbage, "
                         "CPU hog, emergency stop, disarm")
     parser.add_argument("--seed", type=int, default=1, help="the fault schedule's seed (default 1)")
+    parser.add_argument("--boards", type=int, choices=(1, 2), default=1,
+                        help="1: every stage on one board (default); 2: two emulated boards in network namespaces "
+                        "over TLS, with link faults under --chaos (root)")
     parser.add_argument("--fps", type=float, default=30.0, help="camera rate (default 30)")
     parser.add_argument("--sample-s", type=float, default=3.0, help="seconds between resource samples (default 3)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="folder for soak.json, soak.md, soak.png")
@@ -43,7 +46,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
     if args.minutes <= 0.5:
         raise ConfigError("--minutes must be above 0.5")
     extra = tuple(a for a in args.run_args if a != "--")
-    options = SoakOptions(args.minutes, args.chaos, args.seed, args.fps, args.sample_s, extra)
+    options = SoakOptions(args.minutes, args.chaos, args.seed, args.fps, args.sample_s, extra, args.boards)
     run = soak(options, args.out)
     verdict = judge(run)
     for path in write(run, verdict, args.out, plot=args.plot):

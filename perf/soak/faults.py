@@ -21,14 +21,15 @@ GARBAGE = "garbage"
 HOG = "hog"
 ESTOP = "estop"
 DISARM = "disarm"
-LOSS = "loss"
-DELAY = "delay"
 LINK_CUT = "link-cut"
+THROTTLE = "throttle"
 
-REMOVES_STEERING = frozenset({KILL, PAUSE, ESTOP, DISARM, LINK_CUT})
+REMOVES_STEERING = frozenset({KILL, PAUSE, ESTOP, DISARM, LINK_CUT, THROTTLE})
 """Faults after which the car has no fresh steering (or must not use it): each must end in a stop."""
 BACKGROUND = (HOG, GARBAGE)
-TWO_BOARD = (LOSS, DELAY, LINK_CUT)
+TWO_BOARD = (LINK_CUT, THROTTLE)
+"""Between two boards: the link cut (a pulled cable), and throttled to 1 Mbit/s, far below the frames'
+rate (tc's tbf; the loss and delay of netem need sch_netem, which this kernel and CI's lack)."""
 COMPANION_CHANCE = 1 / 3
 GAP_S = (3.0, 8.0)
 
@@ -38,7 +39,7 @@ class Fault:
     index: int
     kind: str
     target: str
-    """The stage for kill and pause; the board's hub for kill-hub; '' otherwise."""
+    """The stage for kill and pause; the hub for kill-hub (``hub@A``, ``hub@B`` on two boards); '' otherwise."""
     duration_s: float
     """How long the fault lasts (a pause, an unplugged port, a hog); 0 for a kill."""
     companion: Fault | None = None
@@ -55,9 +56,11 @@ class Fault:
 
 def _bag(two_boards: bool) -> list[tuple[str, str]]:
     bag = [(KILL, s) for s in STAGES] + [(PAUSE, s) for s in STAGES]
-    bag += [(KILL_HUB, "hub"), (PORT, ""), (GARBAGE, ""), (HOG, ""), (ESTOP, ""), (DISARM, "")]
+    bag += [(PORT, ""), (GARBAGE, ""), (HOG, ""), (ESTOP, ""), (DISARM, "")]
     if two_boards:
-        bag += [(kind, "") for kind in TWO_BOARD]
+        bag += [(KILL_HUB, "hub@A"), (KILL_HUB, "hub@B")] + [(kind, "") for kind in TWO_BOARD]
+    else:
+        bag.append((KILL_HUB, "hub"))
     return bag
 
 
@@ -66,7 +69,7 @@ def _duration(kind: str, rng: random.Random) -> float:
         return 0.0
     if kind == GARBAGE:
         return 2.0
-    if kind == HOG:
+    if kind in (HOG, THROTTLE):
         return round(rng.uniform(2.0, 4.0), 2)
     return round(rng.uniform(1.0, 3.0), 2)
 

@@ -46,6 +46,8 @@ class Probe:
     decode_errors: dict[tuple[str, int], dict[str, int]] = field(default_factory=dict)
     """(stage, pid) -> its latest malformed-payload counts per topic."""
     garbage_sent: int = 0
+    on_alive: Callable[[AliveEvent], None] | None = None
+    """Also told of every liveliness change (the agent passes them on)."""
     _samples: dict[str, bytes] = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -61,6 +63,8 @@ class Probe:
                            sample.kind == zenoh.SampleKind.PUT)
         with self._lock:
             self.alive.append(event)
+        if self.on_alive is not None:
+            self.on_alive(event)
 
     def _on_stats(self, sample: zenoh.Sample) -> None:
         try:
@@ -94,6 +98,11 @@ class Probe:
                 return t
             time.sleep(0.02)
         return None
+
+    def errors_by_process(self) -> dict[str, dict[str, int]]:
+        """``stage/pid`` -> malformed payloads per topic, as last reported."""
+        with self._lock:
+            return {f"{stage}/{pid}": dict(counts) for (stage, pid), counts in self.decode_errors.items()}
 
     def malformed_total(self) -> int:
         with self._lock:

@@ -38,7 +38,8 @@ def _reading_json(reading: Any, start: float) -> dict[str, Any]:
 
 def markdown(verdict: Verdict) -> list[str]:
     s = verdict.summary
-    lines = [f"# Soak: {s['minutes']:g} min at {s['fps']:g} fps{' with chaos' if s['chaos'] else ''} "
+    boards = "two boards, " if s.get("boards") == 2 else ""
+    lines = [f"# Soak: {boards}{s['minutes']:g} min at {s['fps']:g} fps{' with chaos' if s['chaos'] else ''} "
              f"(seed {s['seed']}): {'PASS' if verdict.ok else 'FAIL'}", "",
              "| check | target | measured | |", "|---|---|---|---|"]
     lines += [f"| {c.name} | {c.target} | {c.measured} | {'ok' if c.ok else 'FAIL'} |" for c in verdict.checks]

@@ -118,11 +118,18 @@ def tree(launcher: int) -> dict[str, int]:
     return found
 
 
-class ResourceSampler:
-    """Reads the tree under ``launcher`` every ``period_s`` on a thread of its own."""
+def boards_tree(launchers: dict[str, int]) -> dict[str, int]:
+    """Every board's tree; roles are ``board/role`` when there is more than one board."""
+    if len(launchers) == 1:
+        return tree(next(iter(launchers.values())))
+    return {f"{board}/{role}": pid for board, launcher in launchers.items() for role, pid in tree(launcher).items()}
 
-    def __init__(self, launcher: int, period_s: float, footprint: bool) -> None:
-        self.launcher = launcher
+
+class ResourceSampler:
+    """Reads the trees under the ``launchers`` (board -> pid) every ``period_s`` on a thread of its own."""
+
+    def __init__(self, launchers: dict[str, int], period_s: float, footprint: bool) -> None:
+        self.launchers = launchers
         self.period_s = period_s
         self.footprint = footprint
         self.log = ResourceLog()
@@ -138,7 +145,7 @@ class ResourceSampler:
 
     def sample(self) -> Reading | None:
         now = time.monotonic()
-        pids = tree(self.launcher)
+        pids = boards_tree(self.launchers)
         with self._lock:
             for role, pid in pids.items():
                 self.log.pids_seen.setdefault(pid, role)
@@ -155,7 +162,7 @@ class ResourceSampler:
     def note_pids(self) -> None:
         """Record the tree now (before a fault kills a process, so its pid is checked at the end)."""
         with self._lock:
-            for role, pid in tree(self.launcher).items():
+            for role, pid in boards_tree(self.launchers).items():
                 self.log.pids_seen.setdefault(pid, role)
 
     def stop(self) -> ResourceLog:

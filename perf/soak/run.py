@@ -9,30 +9,30 @@ the soak checks that nothing of it is left. The invariants and budgets are judge
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import tempfile
 import time
-import uuid
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from lanepilot.base.lifecycle import StopFlag
 from lanepilot.base.schema.bus import BusConfig
 from lanepilot.bus.session import open_stage_session
-from lanepilot.perf.launch import Launch, run_command
-from lanepilot.perf.runner import free_port
+from lanepilot.perf.soak.agent import RemoteProbe
 from lanepilot.perf.soak.arduino import VirtualArduino, WireLog
 from lanepilot.perf.soak.chaos import Chaos, ChaosError, FaultRecord
 from lanepilot.perf.soak.faults import Schedule
 from lanepilot.perf.soak.leftovers import leaked_segments, orphans, zenoh_segments
+from lanepilot.perf.soak.pipeline import Pipeline, start_single, start_two_boards
 from lanepilot.perf.soak.probe import Probe, counts_by_stage
 from lanepilot.perf.soak.resources import ResourceLog, ResourceSampler
 from lanepilot.sim.firmware import host_library
 
 log = logging.getLogger("soak")
 
-START_TIMEOUT_S = 90.0
 FIRST_COMMAND_TIMEOUT_S = 30.0
 PROGRESS_S = 30.0
 STOP_TIMEOUT_S = 30.0
@@ -51,6 +51,7 @@ class SoakOptions:
     fps: float
     sample_s: float
     extra: tuple[str, ...] = ()
+    boards: int = 1
     """More ``lanepilot run`` flags (a preset, a topology)."""
 
 
@@ -80,65 +81,81 @@ def soak(options: SoakOptions, out: Path) -> SoakRun:
     run_dir = Path(tempfile.mkdtemp(prefix="lanepilot-soak-"))
     lib = host_library()
     arduino = VirtualArduino(run_dir / "ttyACM-soak", lib)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    vehicle = f"soak{uuid.uuid4().hex[:6]}"
     trace = out / "trace.jsonl"
     segments_before = zenoh_segments()
-    argv = run_command("--vehicle", vehicle, "--router", endpoint, "--trace", str(trace), "--serial", arduino.path,
-                       "--fps", f"{options.fps:g}", *options.extra)
-    log.info("soak: %s for %g min%s, seed %d", " ".join(argv[3:]), options.minutes,
-             " with chaos" if options.chaos else "", options.seed)
     stop = StopFlag()
-    launch = Launch(argv, run_dir)
-    sampler = ResourceSampler(launch.pid, options.sample_s, footprint=os.geteuid() == 0)
+    start = start_two_boards if options.boards == 2 else start_single
+    log.info("soak: %d board(s), %g min at %g fps%s, seed %d", options.boards, options.minutes, options.fps,
+             " with chaos" if options.chaos else "", options.seed)
+    try:
+        pipeline = start(run_dir, arduino.path, trace, options.fps, options.extra)
+    except BaseException:
+        arduino.close()
+        raise
+    sampler = ResourceSampler(pipeline.launchers, options.sample_s, footprint=os.geteuid() == 0)
     records: list[FaultRecord] = []
-    notes: list[str] = []
     armed_s = started = 0.0
     try:
-        if not launch.wait_live(START_TIMEOUT_S):
-            raise SoakError(f"lanepilot did not come up:\n{launch.log_tail()}")
-        with open_stage_session(BusConfig(router_endpoint=endpoint)) as session:
-            probe = Probe(session, vehicle)
-            chaos = Chaos(launch.pid, probe, arduino, sampler, options.seed, stop.event)
+        with _probe(pipeline) as probe:
+            chaos = Chaos(pipeline.launchers, probe, arduino, sampler, options.seed, stop.event, pipeline.link_host)
             try:
                 armed_s = probe.control("arm")
                 if chaos.wait_resumed(armed_s, FIRST_COMMAND_TIMEOUT_S) is None:
-                    raise SoakError(f"no command reached the board after arm:\n{launch.log_tail()}")
+                    raise SoakError(f"no command reached the board after arm:\n{pipeline.log_tail()}")
                 started = time.monotonic()
                 log.info("driving %.2f s after arm", started - armed_s)
-                _drive(options, launch, chaos, sampler, started, stop)
+                _drive(options, pipeline, chaos, sampler, started, stop)
                 records = chaos.records
             finally:
                 garbage_sent = probe.garbage_sent
-                malformed = _malformed(probe)
-                probe.close()
+                malformed = counts_by_stage(probe.decode_errors)
         ended = time.monotonic()
-        code = launch.stop(STOP_TIMEOUT_S)
+        code = pipeline.stop(STOP_TIMEOUT_S)
     except BaseException:
-        launch.kill()
+        pipeline.kill()
+        pipeline.close()
         raise
     finally:
         resources = sampler.stop()
         time.sleep(0.5)
         arduino.close()
     time.sleep(SETTLE_S)
-    return SoakRun(options, started, armed_s, ended, code, arduino.log, resources, records, trace,
-                   orphans(resources.pids_seen), leaked_segments(segments_before), malformed, garbage_sent,
-                   launch.log_tail(), stop.is_set(), notes)
+    left = orphans(resources.pids_seen)
+    pipeline.close()
+    return SoakRun(options, started, armed_s, ended, code, arduino.log, resources, records, trace, left,
+                   leaked_segments(segments_before), malformed, garbage_sent, pipeline.log_tail(), stop.is_set())
 
 
-def _drive(options: SoakOptions, launch: Launch, chaos: Chaos, sampler: ResourceSampler, started: float,
+@contextlib.contextmanager
+def _probe(pipeline: Pipeline) -> Iterator[Probe | RemoteProbe]:
+    """The soak's client on the car's bus: in this process on one board, an agent inside board B on two."""
+    if pipeline.lab is not None:
+        remote = RemoteProbe(pipeline.agent_argv())
+        try:
+            yield remote
+        finally:
+            remote.close()
+        return
+    with open_stage_session(BusConfig(router_endpoint=pipeline.endpoint)) as session:
+        probe = Probe(session, pipeline.vehicle)
+        try:
+            yield probe
+        finally:
+            probe.close()
+
+
+def _drive(options: SoakOptions, pipeline: Pipeline, chaos: Chaos, sampler: ResourceSampler, started: float,
            stop: StopFlag) -> None:
     deadline = started + options.minutes * 60
-    schedule = Schedule(options.seed)
+    schedule = Schedule(options.seed, two_boards=options.boards == 2)
     next_progress = started + PROGRESS_S
     next_fault = started + schedule.gap_s() if options.chaos else float("inf")
     while (now := time.monotonic()) < deadline:
         if stop.is_set():
             log.warning("soak interrupted after %.0f s; stopping lanepilot and writing the report", now - started)
             break
-        if launch.proc.poll() is not None:
-            raise SoakError(f"lanepilot exited with code {launch.proc.returncode}:\n{launch.log_tail()}")
+        if (exited := pipeline.exited()) is not None:
+            raise SoakError(exited)
         if now >= next_progress:
             next_progress = now + PROGRESS_S
             _progress(now - started, options.minutes * 60, chaos, sampler)
@@ -166,5 +183,3 @@ def _progress(elapsed: float, total: float, chaos: Chaos, sampler: ResourceSampl
              len(chaos.records), memory)
 
 
-def _malformed(probe: Probe) -> dict[str, int]:
-    return counts_by_stage(probe.decode_errors)

@@ -61,7 +61,8 @@ def judge(run: SoakRun) -> Verdict:
                         f"{(run.ended_s - run.started_s) / 60:.1f} min{' (interrupted)' if run.interrupted else ''}",
                         not run.interrupted))
     summary = {
-        "minutes": run.options.minutes, "chaos": run.options.chaos, "seed": run.options.seed, "fps": run.options.fps,
+        "minutes": run.options.minutes, "boards": run.options.boards, "chaos": run.options.chaos,
+        "seed": run.options.seed, "fps": run.options.fps,
         "frames_decided": frames, "frames_dropped": dropped,
         "latency_first_window_ms": first, "latency_last_window_ms": last,
         "windows_s": [[round(a - run.started_s, 1), round(b - run.started_s, 1)] for a, b in (spans.first, spans.last)],
