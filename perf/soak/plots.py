@@ -36,7 +36,12 @@ def plot_soak(run: SoakRun, verdict: Verdict, path: Path) -> Path:
     latency.plot(centres, [b.p50_ms for b in verdict.bins], marker=".", label="p50")
     latency.plot(centres, [b.p99_ms for b in verdict.bins], marker=".", label="p99")
     latency.set_ylabel("latency (ms)")
-    latency.legend(fontsize=8)
+    latency.legend(fontsize=8, loc="upper left")
+    cpu = latency.twinx()
+    cpu.plot(centres, [b.cpu_ms_per_frame for b in verdict.bins], color="tab:green", marker=".",
+             label="CPU per frame, all processes")
+    cpu.set_ylabel("CPU (ms per frame)")
+    cpu.legend(fontsize=8, loc="upper right")
     counts.plot(t, [sum(p.fds for p in r.processes.values()) for r in readings], label="open files, all processes")
     counts.plot(t, [sum(p.threads for p in r.processes.values()) for r in readings], label="threads, all processes")
     counts.legend(fontsize=8)

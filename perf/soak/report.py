@@ -47,6 +47,10 @@ def markdown(verdict: Verdict) -> list[str]:
               f"first window {_pair(s['latency_first_window_ms'])}, last {_pair(s['latency_last_window_ms'])}; "
               f"{s['wire_values']} commands on the wire, {s['unsafe_events']} unsafe events, "
               f"{s['board_resets']} board resets, {s['bytes_while_booting']} bytes sent while the board booted."]
+    lines += ["", "## Over time", "", "| from (s) | frames | dropped | p50 (ms) | p99 (ms) | CPU per frame (ms) |",
+              "|---|---|---|---|---|---|"]
+    lines += [f"| {b.start_s:.0f} | {b.frames} | {b.dropped} | {_num(b.p50_ms)} | {_num(b.p99_ms)} | "
+              f"{_num(b.cpu_ms_per_frame)} |" for b in verdict.bins]
     if verdict.faults:
         lines += ["", f"## Faults ({s['faults']}, {s['faults_failed']} failed; "
                   f"stop bound {STOP_BOUND_S * 1000:.0f} ms, resume bound {RESUME_BOUND_S:.0f} s)", "",
@@ -57,6 +61,10 @@ def markdown(verdict: Verdict) -> list[str]:
                   f"{_ms(f.resume_ms)} | {'ok' if f.ok else '; '.join(f.failures)} |" for f in verdict.faults]
         lines += ["", "Stops in brackets are of faults that need none (the car may drive through them)."]
     return lines
+
+
+def _num(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
 
 
 def _ms(value: float | None) -> str:

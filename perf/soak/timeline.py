@@ -9,11 +9,12 @@ so ids are counted per run of increasing ids.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from lanepilot.perf.metrics import percentile
+from lanepilot.perf.soak.resources import Reading
 
 RESTART_GAP = 30
 FRESH = ("change", "unchanged", "stop", "stale", "disarmed", "estop", "port_down")
@@ -34,6 +35,8 @@ class Bin:
     dropped: int
     p50_ms: float | None
     p99_ms: float | None
+    cpu_ms_per_frame: float | None = None
+    """CPU of every process of the run in the bin, over the frames decided in it."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -98,3 +101,25 @@ def latency_in(decided: list[Decided], start_s: float, end_s: float) -> tuple[fl
     """(p50, p99) of the frames decided in [start_s, end_s)."""
     values = sorted(d.latency_ms for d in decided if start_s <= d.t_s < end_s)
     return (percentile(values, 0.5), percentile(values, 0.99)) if values else None
+
+
+def with_cpu(timeline: list[Bin], readings: list[Reading], start_s: float) -> list[Bin]:
+    """Each bin with its CPU per frame: per process (by pid, so a restarted one is a new process), the
+    CPU used between the readings nearest the bin's edges, summed, over the bin's frames."""
+    out = []
+    for b in timeline:
+        lo, hi = start_s + b.start_s, start_s + b.start_s + _width(timeline)
+        inside = [r for r in readings if lo <= r.t_s <= hi]
+        if len(inside) < 2 or not b.frames:
+            out.append(b)
+            continue
+        first, last = inside[0], inside[-1]
+        before = {p.pid: p.cpu_s for p in first.processes.values()}
+        used = sum(p.cpu_s - before[p.pid] for p in last.processes.values() if p.pid in before)
+        frames = b.frames * (last.t_s - first.t_s) / (hi - lo)
+        out.append(replace(b, cpu_ms_per_frame=round(1000 * used / frames, 3) if frames else None))
+    return out
+
+
+def _width(timeline: list[Bin]) -> float:
+    return timeline[1].start_s - timeline[0].start_s if len(timeline) > 1 else 60.0

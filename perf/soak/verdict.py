@@ -19,7 +19,7 @@ from lanepilot.perf.soak.budgets import (
 )
 from lanepilot.perf.soak.invariants import FaultResult, judge_all, unsafe_outside
 from lanepilot.perf.soak.run import SoakRun
-from lanepilot.perf.soak.timeline import Bin, bins, latency_in, read_trace
+from lanepilot.perf.soak.timeline import Bin, bins, latency_in, read_trace, with_cpu
 
 MIN_FAULTS_PER_MINUTE = 2.0
 
@@ -40,7 +40,7 @@ def judge(run: SoakRun) -> Verdict:
     decided = read_trace(run.trace)
     spans = windows(run.started_s, run.ended_s)
     width = 60.0 if run.options.minutes > 5 else 15.0
-    timeline = bins(decided, run.started_s, run.ended_s, width)
+    timeline = with_cpu(bins(decided, run.started_s, run.ended_s, width), run.resources.readings, run.started_s)
     frames = sum(b.frames for b in timeline)
     dropped = sum(b.dropped for b in timeline)
     checks: list[Check] = []

@@ -66,3 +66,17 @@ def test_latency_and_drop_budgets() -> None:
     assert drop_check(100_000, 100).ok
     assert not drop_check(100_000, 101).ok
     assert not drop_check(0, 0).ok
+
+
+def test_cpu_per_frame_follows_each_process_by_pid() -> None:
+    from lanepilot.perf.soak.timeline import Bin, with_cpu
+
+    timeline = [Bin(0.0, 300, 0, 10.0, 20.0), Bin(10.0, 300, 0, 10.0, 20.0)]
+    readings = []
+    for t in range(0, 21):
+        pid = 1 if t < 12 else 2  # restarted at 12 s: its CPU starts again from 0
+        cpu = 0.1 * t if pid == 1 else 0.1 * (t - 12)
+        readings.append(Reading(float(t), {"tracking": ProcessReading(pid, 1, 1, 1, cpu)}, None, 0, 0))
+    first, second = with_cpu(timeline, readings, 0.0)
+    assert first.cpu_ms_per_frame == 3.333
+    assert second.cpu_ms_per_frame is not None and second.cpu_ms_per_frame < 3.333
