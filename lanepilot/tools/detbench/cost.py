@@ -20,7 +20,7 @@ import numpy as np
 from lanepilot.base.config import AppConfig
 from lanepilot.stages.capture.synthetic import SyntheticRoad
 from lanepilot.tools.evaluation.detector import Detector
-from lanepilot.tools.evaluation.runner import _new_tracker
+from lanepilot.tools.evaluation.runner import new_tracker
 
 from .sequence import SEQUENCE_DIR
 from .settings import Settings
@@ -65,7 +65,7 @@ def cost_frames(settings: Settings) -> tuple[list[np.ndarray], str]:
 def time_pipeline(config: AppConfig, images: Sequence[np.ndarray]) -> Timing:
     """Run the frames through a fresh detector and tracker; median ms of the frames."""
     detector = Detector(config)
-    tracker = _new_tracker(config, detector)
+    tracker = new_tracker(config, detector)
     detect, total = [], []
     for image in images:
         detection = detector(image)

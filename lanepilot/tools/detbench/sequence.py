@@ -16,7 +16,7 @@ import cv2
 
 from lanepilot.tools.evaluation.detector import Detector
 from lanepilot.tools.evaluation.labels import EGO_FILE, FrameLabel, load_ego_lanes
-from lanepilot.tools.evaluation.runner import _new_tracker, _tracked, camera_for, predict
+from lanepilot.tools.evaluation.runner import camera_for, new_tracker, predict, tracked_prediction
 from lanepilot.tools.evaluation.scoring import FrameScore, SourceSummary, score_frame, summarize
 
 from .settings import Settings
@@ -92,7 +92,7 @@ def run_sequence(settings: Settings) -> BenchResult:
     camera = camera_for(SOURCE, None)
     config = settings.config(camera)
     detector = Detector(config)
-    tracker = _new_tracker(config, detector)
+    tracker = new_tracker(config, detector)
     tracked: list[FrameScore] = []
     detected: list[FrameScore] = []
     ms: list[float] = []
@@ -109,7 +109,7 @@ def run_sequence(settings: Settings) -> BenchResult:
             tracker.update(detection.left, detection.right)
             continue
         detected.append(score_frame(frame.label, predict(frame.label, detection)))
-        tracked.append(score_frame(frame.label, _tracked(frame.label, detection, tracker)))
+        tracked.append(score_frame(frame.label, tracked_prediction(frame.label, detection, tracker)))
     log.info("sequence: %d frames run, %d labelled scored", run, len(tracked))
     result.add(_row("tracked (tracking stage, every frame)", run, summarize("tracked", tracked, ms), True))
     result.add(_row("detected (frame by frame)", run, summarize("detected", detected, ms), False))

@@ -161,7 +161,7 @@ def predict(label: FrameLabel, detection: Detection) -> Prediction:
     )
 
 
-def _tracked(label: FrameLabel, detection: Detection, tracker: Any) -> Prediction:
+def tracked_prediction(label: FrameLabel, detection: Detection, tracker: Any) -> Prediction:
     out = tracker.update(detection.left, detection.right)
     sx = detection.image_size[0] / detection.work_size[0]
     sy = detection.image_size[1] / detection.work_size[1]
@@ -210,8 +210,8 @@ def run_sources(
             results.append(FrameResult(label, prediction, score, detection.ms, detection))
             if track and label.sequence:
                 if label.sequence != sequence:
-                    tracker, sequence = _new_tracker(config, detector), label.sequence
-                tp = _tracked(label, detection, tracker)
+                    tracker, sequence = new_tracker(config, detector), label.sequence
+                tp = tracked_prediction(label, detection, tracker)
                 tracked.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
             progress.step(source)
         runs.append(SourceRun(source, camera, results, _summary(source, results)))
@@ -270,7 +270,7 @@ def _run_consecutive(
     if not frames:
         return []
     detector = Detector(config)
-    tracker = _new_tracker(config, detector)
+    tracker = new_tracker(config, detector)
     log.info("%s: tracking over %d consecutive frames", labels[0].source, len(frames))
     results = []
     for path, label in frames:
@@ -282,7 +282,7 @@ def _run_consecutive(
         if label is None:
             tracker.update(detection.left, detection.right)
             continue
-        tp = _tracked(label, detection, tracker)
+        tp = tracked_prediction(label, detection, tracker)
         results.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
     return results
 
@@ -291,7 +291,8 @@ def _summary(source: str, results: Sequence[FrameResult]) -> SourceSummary:
     return summarize(source, [r.score for r in results], [r.ms for r in results])
 
 
-def _new_tracker(config: AppConfig, detector: Detector) -> Any:
+def new_tracker(config: AppConfig, detector: Detector) -> Any:
+    """A tracker for a sequence of labelled frames, with the config's tracking parameters."""
     # Imported here: the tracking core loads filterpy and scipy (about a second), needed only now.
     from lanepilot.stages.tracking.core import LaneTracker
 
