@@ -257,6 +257,14 @@ install_pi() {
     return 3
   fi
   [ "$rc" = 0 ] || return 1
+  local built
+  built=$(sed -n 's/.*Building wheel for \([^ ]*\) .*started$/\1/p' "$WORK/install.log" | grep -vx lanepilot |
+    sort -u | tr '\n' ' ' || true)
+  if [ -n "$built" ]; then
+    say "built from source by pip (hours on a Pi for a C extension): $built"
+  else
+    say "pip built no wheel from source but lanepilot's own (pure Python)"
+  fi
   in_root bash "$SRC_IN_ROOT/deploy/install-pi.sh" --role "$ROLE" >"$WORK/install-again.log" 2>&1 ||
     { say "the second install-pi.sh run failed: $WORK/install-again.log"; return 1; }
   grep -q ' 0 change(s)' "$WORK/install-again.log" ||
@@ -322,7 +330,10 @@ doctor() {
 
 synthetic_run() {
   installed || { say "skipped: lanepilot is not installed in the root"; return 4; }
-  in_root_logged "$WORK/run.log" "$VENV_BIN/lanepilot" run --source synthetic --frames 200
+  # Under emulation every stage imports numpy, OpenCV and Zenoh 10-20 times slower than on a Pi: the
+  # launcher gets longer than its 30 s to see them all up.
+  in_root_logged "$WORK/run.log" "$VENV_BIN/lanepilot" run --source synthetic --frames 200 \
+    --set launcher.start_timeout_s=600
 }
 
 report() {
