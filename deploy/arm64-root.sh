@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Release check: install lanepilot into a Debian bookworm arm64 root under emulation, as a user would on a Pi.
 #
-#   sudo deploy/arm64-root.sh [--work DIR] [--fresh] [--role single|A|B] [--mirror URL]
+#   sudo deploy/arm64-root.sh [--work DIR] [--fresh] [--role single|A|B] [--mirror URL] [--system-numpy]
 #
 # Raspberry Pi OS 64-bit is Debian bookworm arm64 plus the Raspberry Pi archive (kernel, firmware, libcamera,
 # picamera2). This script builds the Debian part with debootstrap and runs it through qemu-user-static
@@ -12,6 +12,8 @@
 #      (picamera2 is not in Debian: the install script must say so in one line and install the rest);
 #   3. checks the installed systemd units with systemd-analyze verify, and the udev rule with udevadm;
 #   4. runs `lanepilot doctor`, and `lanepilot run --source synthetic --frames 200` on the virtual serial port.
+# --system-numpy first installs Debian's python3-numpy (1.24), as python3-picamera2 brings it on a Pi: the
+# install then keeps the venv's numpy below 2, the path every camera board takes.
 # Each step's wall time is reported at the end. The root is kept in the work directory (default
 # /var/tmp/lanepilot-arm64) and reused by the next run; --fresh builds it again.
 #
@@ -32,6 +34,7 @@ DEPLOY_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 REPO=$(cd "$DEPLOY_DIR/.." && pwd)
 WORK="/var/tmp/lanepilot-arm64"
 FRESH=0
+SYSTEM_NUMPY=0
 ROLE="single"
 MIRROR=""
 ROOT=""
@@ -58,6 +61,7 @@ parse_args() {
     case "$1" in
       --work) [ $# -ge 2 ] || die "--work needs a directory"; WORK=$2; shift 2 ;;
       --fresh) FRESH=1; shift ;;
+      --system-numpy) SYSTEM_NUMPY=1; shift ;;
       --role) [ $# -ge 2 ] || die "--role needs single, A or B"; ROLE=$2; shift 2 ;;
       --mirror) [ $# -ge 2 ] || die "--mirror needs a Debian mirror URL"; MIRROR=$2; shift 2 ;;
       -h | --help) usage; exit 0 ;;
@@ -221,15 +225,32 @@ with open(sys.argv[1], "rb") as f:
     print("\n".join(tomllib.load(f)["project"]["dependencies"]))' "$SRC_IN_ROOT/pyproject.toml"
 }
 
+# python3-numpy from Debian, as python3-picamera2 would bring it on a camera board.
+system_numpy() {
+  in_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends python3-numpy \
+    >"$WORK/system-numpy.log" 2>&1 || { tail -n 5 "$WORK/system-numpy.log"; return 1; }
+  say "Debian's numpy $(in_root python3 -c 'import numpy; print(numpy.__version__)') is installed in the root"
+}
+
+# The constraints install-pi.sh gives pip: numpy on the system's major version.
+numpy_constraint() {
+  case "$(in_root python3 -c 'import numpy; print(numpy.__version__)' 2>/dev/null || true)" in
+    1.*) printf 'numpy<2\n' ;;
+    *) ;;
+  esac
+}
+
 # For each requirement, ask the root's pip (its platform tags are aarch64's) for wheels only. A requirement
 # it cannot satisfy with wheels names the package that would be built from source.
 wheels() {
   in_root python3 -m venv /var/tmp/wheel-check >/dev/null || { say "python3 -m venv failed in the root"; return 1; }
   local req out name
+  numpy_constraint >"$ROOT/var/tmp/wheel-check/constraints.txt"
   while IFS= read -r req; do
     [ -n "$req" ] || continue
     if out=$(in_root /var/tmp/wheel-check/bin/python -m pip download --disable-pip-version-check --no-input \
-      --retries 1 --only-binary=:all: --dest /var/tmp/wheel-check/dl "$req" 2>&1); then
+      --retries 1 --only-binary=:all: -c /var/tmp/wheel-check/constraints.txt --dest /var/tmp/wheel-check/dl \
+      "$req" 2>&1); then
       say "aarch64 wheels found: $req"
     else
       name=$(printf '%s\n' "$out" | sed -n 's/.*No matching distribution found for \(.*\)$/\1/p' | tail -n 1)
@@ -356,6 +377,9 @@ main() {
   if [ "$FAILED$BLOCKED" = 00 ]; then
     mount_root
     copy_checkout
+    if [ "$SYSTEM_NUMPY" = 1 ]; then
+      step "python3-numpy (apt)" system_numpy
+    fi
     step "aarch64 wheels" wheels
     step "install-pi.sh" install_pi
     step "systemd units, udev" units
