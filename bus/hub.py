@@ -11,6 +11,7 @@ import logging
 from lanepilot.base.config import ConfigError
 from lanepilot.base.lifecycle import StopFlag, die_with_parent, setup_logging
 from lanepilot.base.options import add_config_flags, config_from_args
+from lanepilot.base.priority import raise_priority
 from lanepilot.bus.session import open_hub_session
 from lanepilot.bus.topics import alive_key
 
@@ -29,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         log.error("%s", error)
         return 2
+    raise_priority("hub", config.scheduling)
     try:
         session = open_hub_session(config.bus)
     except Exception as error:  # noqa: BLE001 - zenoh raises its own error type with the reason

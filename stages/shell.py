@@ -14,6 +14,7 @@ from collections.abc import Callable
 from lanepilot.base.config import AppConfig, ConfigError
 from lanepilot.base.lifecycle import StartupError, StopFlag, die_with_parent, setup_logging
 from lanepilot.base.options import add_config_flags, config_from_args
+from lanepilot.base.priority import raise_priority
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.session import open_stage_session
 
@@ -39,6 +40,7 @@ def run_stage(stage: str, loop: StageLoop, argv: list[str] | None = None) -> int
     stop = StopFlag()
     try:
         config = config_from_args(args)
+        raise_priority(stage, config.scheduling)
         with open_stage_session(config.bus) as session:
             node = StageNode(session, config.vehicle, stage)
             try:

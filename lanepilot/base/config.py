@@ -62,7 +62,7 @@ class SerialConfig:
     keepalive_ms: int = 100
     ready_timeout_s: float = 2.0
     write_timeout_s: float = 0.05
-    reconnect_max_s: float = 2.0
+    reconnect_max_s: float = 0.5
     stale_periods: float = 3.0
     """Tracking's output is stale after this many input periods (the slower of --fps and the measured one)..."""
     stale_min_ms: float = 150.0
@@ -89,6 +89,22 @@ class LauncherConfig:
 
 
 @dataclass(frozen=True)
+class SchedulingConfig:
+    """Each stage process's nice value, set by the stage itself before its first thread: the pipeline
+    runs ahead of whatever else the board runs, and the serial stage (the keepalive and the stale stop)
+    ahead of the pipeline. Below 0 needs CAP_SYS_NICE (root, or the systemd unit's grant); without it a
+    stage says so in one line and runs at its normal priority."""
+
+    nice: int = -5
+    serial_nice: int = -10
+
+    def __post_init__(self) -> None:
+        for name in ("nice", "serial_nice"):
+            if not -20 <= getattr(self, name) <= 19:
+                raise ValueError(f"{name} must be within -20..19, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
 class AppConfig:
     vehicle: str = "car"
     preset: str = DEFAULT_PRESET
@@ -100,6 +116,7 @@ class AppConfig:
     serial: SerialConfig = field(default_factory=SerialConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    scheduling: SchedulingConfig = field(default_factory=SchedulingConfig)
     pid: PidParams = field(default_factory=PidParams)
 
 
@@ -111,6 +128,7 @@ SECTIONS: dict[str, type] = {
     "serial": SerialConfig,
     "bus": BusConfig,
     "launcher": LauncherConfig,
+    "scheduling": SchedulingConfig,
     "pid": PidParams,
 }
 TOP_LEVEL = ("vehicle", "preset", "camera")
