@@ -534,9 +534,13 @@ def test_unit_settings(role: str) -> None:
     assert one.get("PrivateDevices", "no") == "no", "PrivateDevices hides /dev/ttyACM0 and the camera"
     assert one.get("DevicePolicy", "auto") == "auto", "a device policy would need every camera node listed"
     assert one["StandardOutput"] == "journal"
+    after, wants = " ".join(s["After"]).split(), " ".join(s["Wants"]).split() if "Wants" in s else []
     if role in ("A", "B"):
-        assert "network-online.target" in one["After"].split()
-        assert "network-online.target" in one["Wants"].split()
+        assert "network-online.target" in after
+        assert "network-online.target" in wants
+    if role in ("single", "B"):  # the boards with the Arduino: after its port (the udev rule's name) exists
+        assert "dev-lanepilot\\x2darduino.device" in after and "dev-lanepilot\\x2darduino.device" in wants
+    assert one["AmbientCapabilities"] == one["CapabilityBoundingSet"] == "CAP_SYS_NICE", "stages raise their priority"
     assert set(one["Conflicts"].split()) == set(UNITS.values()) - {UNITS[role]}
 
 
