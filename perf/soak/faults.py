@@ -54,7 +54,8 @@ class Fault:
         return self.kind in REMOVES_STEERING
 
 
-def _bag(two_boards: bool) -> list[tuple[str, str]]:
+def fault_bag(two_boards: bool) -> list[tuple[str, str]]:
+    """Every kind of fault on every target, once."""
     bag = [(KILL, s) for s in STAGES] + [(PAUSE, s) for s in STAGES]
     bag += [(PORT, ""), (GARBAGE, ""), (HOG, ""), (ESTOP, ""), (DISARM, "")]
     if two_boards:
@@ -80,14 +81,14 @@ class Schedule:
     def __init__(self, seed: int, two_boards: bool = False) -> None:
         self._rng = random.Random(seed)
         self._two_boards = two_boards
-        self._bag: list[tuple[str, str]] = []
+        self.fault_bag: list[tuple[str, str]] = []
         self._count = 0
 
     def next_fault(self) -> Fault:
-        if not self._bag:
-            self._bag = _bag(self._two_boards)
-            self._rng.shuffle(self._bag)
-        kind, target = self._bag.pop()
+        if not self.fault_bag:
+            self.fault_bag = fault_bag(self._two_boards)
+            self._rng.shuffle(self.fault_bag)
+        kind, target = self.fault_bag.pop()
         companion = None
         if kind not in BACKGROUND and self._rng.random() < COMPANION_CHANCE:
             other = self._rng.choice(BACKGROUND)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from lanepilot.perf.soak.faults import BACKGROUND, GAP_S, STAGES, TWO_BOARD, Schedule, _bag
+from lanepilot.perf.soak.faults import BACKGROUND, GAP_S, STAGES, TWO_BOARD, Schedule, fault_bag
 
 
 def test_the_same_seed_gives_the_same_faults_and_another_seed_others() -> None:
@@ -17,7 +17,7 @@ def test_the_same_seed_gives_the_same_faults_and_another_seed_others() -> None:
 
 def test_every_kind_on_every_target_comes_within_one_bag() -> None:
     schedule = Schedule(11)
-    bag = _bag(two_boards=False)
+    bag = fault_bag(two_boards=False)
     seen = {(f.kind, f.target) for f in (schedule.next_fault() for _ in range(len(bag)))}
     assert seen == set(bag)
     assert {("kill", s) for s in STAGES} | {("pause", s) for s in STAGES} <= seen
@@ -25,7 +25,7 @@ def test_every_kind_on_every_target_comes_within_one_bag() -> None:
 
 
 def test_two_boards_add_the_link_faults() -> None:
-    assert {kind for kind, _ in _bag(two_boards=True)} >= set(TWO_BOARD)
+    assert {kind for kind, _ in fault_bag(two_boards=True)} >= set(TWO_BOARD)
 
 
 def test_companions_are_background_faults_and_durations_are_bounded() -> None:
