@@ -81,14 +81,14 @@ class Schedule:
     def __init__(self, seed: int, two_boards: bool = False) -> None:
         self._rng = random.Random(seed)
         self._two_boards = two_boards
-        self.fault_bag: list[tuple[str, str]] = []
+        self._pending: list[tuple[str, str]] = []
         self._count = 0
 
     def next_fault(self) -> Fault:
-        if not self.fault_bag:
-            self.fault_bag = fault_bag(self._two_boards)
-            self._rng.shuffle(self.fault_bag)
-        kind, target = self.fault_bag.pop()
+        if not self._pending:
+            self._pending = fault_bag(self._two_boards)
+            self._rng.shuffle(self._pending)
+        kind, target = self._pending.pop()
         companion = None
         if kind not in BACKGROUND and self._rng.random() < COMPANION_CHANCE:
             other = self._rng.choice(BACKGROUND)
