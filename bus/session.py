@@ -32,7 +32,7 @@ from typing import Any
 import zenoh
 
 from lanepilot.base.schema.bus import BusConfig
-from lanepilot.bus.topics import EDGES, FRAMES, KEY_ROOT, TOPICS, Delivery, alive_key, stats_key
+from lanepilot.bus.topics import CONTROL, EDGES, FRAMES, KEY_ROOT, TOPICS, Delivery, alive_key, stats_key
 from lanepilot.bus.wiring import stages_for
 
 
@@ -175,6 +175,8 @@ def access_control_dict() -> dict[str, Any]:
       queryable.
     - ``tuner`` (a laptop that tunes) may read like the viewer and put on ``params/**``: it changes any
       stage's parameters, board A's and the firmware's PID gains included, and never steers or controls.
+    - ``operator`` (a laptop that arms and stops the car) may read like the viewer and put on the control
+      topic only (arm, disarm, emergency stop): never steering, never parameters.
     """
     root = f"{KEY_ROOT}/**"
     own = [p.name for p in stages_for("A")]
@@ -197,6 +199,8 @@ def access_control_dict() -> dict[str, Any]:
              "key_exprs": [f"{PARAMS_ROOT}/{stage}/result" for stage in own]},
             {"id": "tune", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
              "key_exprs": [f"{PARAMS_ROOT}/**"]},
+            {"id": "operate", "permission": "allow", "flows": ["ingress"], "messages": ["put"],
+             "key_exprs": [CONTROL.key("*")]},
         ],
         "subjects": [
             {"id": "local", "interfaces": ["lo"]},
@@ -204,6 +208,7 @@ def access_control_dict() -> dict[str, Any]:
             {"id": "board-a", "cert_common_names": ["lanepilot-board-a"]},
             {"id": "viewer", "cert_common_names": ["lanepilot-viewer"]},
             {"id": "tuner", "cert_common_names": ["lanepilot-tuner"]},
+            {"id": "operator", "cert_common_names": ["lanepilot-operator"]},
         ],
         "policies": [
             {"rules": ["everything"], "subjects": ["local", "board-b"]},
@@ -211,6 +216,7 @@ def access_control_dict() -> dict[str, Any]:
                        "board-a-param-results"], "subjects": ["board-a"]},
             {"rules": ["send-to-remotes", "read"], "subjects": ["viewer"]},
             {"rules": ["send-to-remotes", "read", "tune"], "subjects": ["tuner"]},
+            {"rules": ["send-to-remotes", "read", "operate"], "subjects": ["operator"]},
         ],
     }
 

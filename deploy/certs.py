@@ -8,7 +8,9 @@ Roles are the certificate common names the hubs' access control matches on (``ac
 - ``board-b``: runs the command path, may do anything;
 - ``viewer``: a laptop that watches (web view, ``lanepilot top``, ``param get``); only reads, never puts;
 - ``tuner``: a laptop that tunes; reads like the viewer and changes parameters (``params/**``, the firmware's
-  PID gains included), never steers or controls.
+  PID gains included), never steers or controls;
+- ``operator``: a laptop that arms, disarms and emergency-stops the car (``lanepilot arm --connect``); reads
+  like the viewer and puts on the control topic only, never steers, never changes parameters.
 
 Board B's certificate also names the hosts it is reached by (subject alt names), so board A and the
 laptops can verify they are talking to the real board B.
@@ -29,7 +31,7 @@ from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 log = logging.getLogger(__name__)
 
-ROLES = ("board-a", "board-b", "viewer", "tuner")
+ROLES = ("board-a", "board-b", "viewer", "tuner", "operator")
 CA_NAME = "lanepilot-ca"
 VALID_DAYS = 3650
 
@@ -95,7 +97,8 @@ def make_certs(out_dir: Path, board_b_hosts: list[str], viewer_hosts: list[str] 
     written[0].write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
     _write_key(written[1], ca_key)
     laptops = [*(viewer_hosts or []), "localhost"]
-    hosts = {"board-a": ["localhost"], "board-b": [*board_b_hosts, "localhost"], "viewer": laptops, "tuner": laptops}
+    hosts = {"board-a": ["localhost"], "board-b": [*board_b_hosts, "localhost"], "viewer": laptops, "tuner": laptops,
+             "operator": laptops}
     for role in ROLES:
         key = ec.generate_private_key(ec.SECP256R1())
         cert = (

@@ -17,6 +17,7 @@ from pathlib import Path
 from lanepilot.base.config import ConfigError, dumps_toml
 from lanepilot.base.lifecycle import setup_logging
 from lanepilot.base.options import add_config_flags, config_from_args
+from lanepilot.tools.toolbus import add_remote_flags
 
 log = logging.getLogger("lanepilot")
 
@@ -62,11 +63,17 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def cmd_control(args: argparse.Namespace) -> int:
-    from lanepilot.launch.launcher import publish_control
+    from lanepilot.launch.launcher import publish_control, send_control
 
     config = config_from_args(args)
     origin = f"{getpass.getuser()}@{socket.gethostname()}"
-    publish_control(config, args.command_name, origin)
+    if args.connect:
+        from lanepilot.tools.toolbus import open_tool_session
+
+        with open_tool_session(args, config, default_role="operator") as session:
+            send_control(session, config.vehicle, args.command_name, origin)
+    else:
+        publish_control(config, args.command_name, origin)
     log.info("%s sent to %s", args.command_name, config.vehicle)
     return 0
 
@@ -104,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
                        ("stop", "emergency stop, latched until `lanepilot arm`")):
         control = sub.add_parser(name, help=text)
         add_config_flags(control)
+        add_remote_flags(control)
         control.set_defaults(func=cmd_control, command_name="estop" if name == "stop" else name)
 
     certs = sub.add_parser("certs", help="make a CA and per-role certificates for two-board mutual TLS")

@@ -87,7 +87,7 @@ def test_local_stages_and_board_b_may_do_anything(acl: dict[str, Any], subject: 
             assert allowed(acl, subject, "ingress", message, key), (message, key)
 
 
-@pytest.mark.parametrize("subject", ["board-a", "viewer", "tuner"])
+@pytest.mark.parametrize("subject", ["board-a", "viewer", "tuner", "operator"])
 def test_every_remote_reads_everything_and_is_sent_everything(acl: dict[str, Any], subject: str) -> None:
     for key in [*EVERY_KEY, f"lanepilot/{V}/**", f"lanepilot/{V}/alive/*", "lanepilot/*/params/*"]:
         for message in READ:
@@ -130,6 +130,15 @@ def test_tuner_puts_parameters_and_nothing_else(acl: dict[str, Any]) -> None:
     for key in EVERY_KEY:
         for message in ("delete", "declare_queryable", "reply", "liveliness_token"):
             assert not allowed(acl, "tuner", "ingress", message, key), (message, key)
+
+
+def test_operator_puts_control_and_nothing_else(acl: dict[str, Any]) -> None:
+    puts = {key for key in EVERY_KEY if allowed(acl, "operator", "ingress", "put", key)}
+    assert puts == {CONTROL.key(V)}, "arm, disarm and the emergency stop, from a laptop with its certificate"
+    assert not allowed(acl, "operator", "ingress", "put", STEERING.key(V))
+    for key in EVERY_KEY:
+        for message in ("delete", "declare_queryable", "reply", "liveliness_token"):
+            assert not allowed(acl, "operator", "ingress", message, key), (message, key)
 
 
 def _two_board(board: str, link: str, **tls: str) -> BusConfig:

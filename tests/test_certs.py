@@ -27,9 +27,9 @@ def test_roles_are_signed_by_the_ca_and_named(tmp_path: Path) -> None:
 
 def test_every_role_of_the_access_control_gets_a_certificate(tmp_path: Path) -> None:
     written = {p.name for p in make_certs(tmp_path, ["board-b.local"], ["laptop.local"])}
-    assert ROLES == ("board-a", "board-b", "viewer", "tuner")
+    assert ROLES == ("board-a", "board-b", "viewer", "tuner", "operator")
     assert written == {"ca.pem", "ca.key", *(f"{r}.{ext}" for r in ROLES for ext in ("pem", "key"))}
-    for role in ("viewer", "tuner"):
+    for role in ("viewer", "tuner", "operator"):
         cert = x509.load_pem_x509_certificate(role_files(tmp_path, role).cert.read_bytes())
         names = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
         assert names.get_values_for_type(x509.DNSName) == ["laptop.local", "localhost"], role

@@ -19,6 +19,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from lanepilot.base.config import AppConfig, dumps_json
 from lanepilot.base.lifecycle import PARENT_ENV, StopFlag
@@ -237,22 +238,29 @@ class Launcher:
 
 
 def publish_control(config: AppConfig, command: str, origin: str) -> None:
-    """``lanepilot arm`` / ``disarm`` / ``stop``: one control message to a running car."""
+    """``lanepilot arm`` / ``disarm`` / ``stop`` on the car itself: one control message over its own hub."""
+    with open_stage_session(config.bus) as session:
+        send_control(session, config.vehicle, command, origin)
+
+
+def send_control(session: Any, vehicle: str, command: str, origin: str) -> None:
+    """One control message (sent three times) once the serial stage's subscriber is seen, on any session:
+    the car's own hub, or a laptop's TLS session as the operator."""
     from lanepilot.base.messages import CONTROL_COMMANDS, Control
     from lanepilot.bus.node import declare_publisher
     from lanepilot.bus.topics import CONTROL
 
     msg = Control(command=CONTROL_COMMANDS.index(command), origin=origin.encode())
-    with open_stage_session(config.bus) as session:
-        pub = declare_publisher(session, config.vehicle, CONTROL)
-        deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline:
-            if pub.matching_status.matching:
-                break
-            time.sleep(0.02)
-        else:
-            raise LaunchError(f"no running lanepilot serial stage found for vehicle {config.vehicle!r}")
-        for _ in range(3):
-            msg.header.publish_ns = time.monotonic_ns()
-            pub.put(msg.encode())
-            time.sleep(0.02)
+    pub = declare_publisher(session, vehicle, CONTROL)
+    deadline = time.monotonic() + 3.0
+    while time.monotonic() < deadline:
+        if pub.matching_status.matching:
+            break
+        time.sleep(0.02)
+    else:
+        raise LaunchError(f"no running lanepilot serial stage found for vehicle {vehicle!r}")
+    for _ in range(3):
+        msg.header.publish_ns = time.monotonic_ns()
+        pub.put(msg.encode())
+        time.sleep(0.02)
+    pub.undeclare()

@@ -2,8 +2,9 @@
 
 On the car itself a tool is one more client of the board's router, like a stage. From a laptop it
 connects to a board's hub over ``--connect tls/HOST:PORT`` with a certificate of ``lanepilot certs``:
-``--role viewer`` (the default) may only watch, ``--role tuner`` may also change parameters; neither
-may ever steer or send control (the hub's access control, ``bus/session.py``).
+``--role viewer`` (the default) may only watch, ``--role tuner`` may also change parameters, ``--role
+operator`` may also arm, disarm and emergency-stop (``lanepilot arm``); none may ever steer (the hub's
+access control, ``bus/session.py``). There is no way in over a bare TCP port: board B's link is TLS.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import zenoh
 from lanepilot.base.config import AppConfig
 from lanepilot.bus.session import remote_config_dict, stage_config_dict, to_zenoh
 
-REMOTE_ROLES = ("viewer", "tuner")
+REMOTE_ROLES = ("viewer", "tuner", "operator")
 """The certificates a laptop's tool may join with; board certificates stay on the boards."""
 
 
@@ -26,7 +27,8 @@ def add_remote_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--certs", type=Path, metavar="DIR",
                         help="with --connect: folder of `lanepilot certs` (ca.pem and the role's .pem and .key)")
     parser.add_argument("--role", choices=REMOTE_ROLES, default=None,
-                        help="with --connect: whose certificate to use (default: tuner for `param set`, else viewer)")
+                        help="with --connect: whose certificate to use (default: tuner for `param set`, operator "
+                        "for arm/disarm/stop, else viewer)")
 
 
 def open_tool_session(args: argparse.Namespace, config: AppConfig, timeout_s: float = 5.0,

@@ -20,7 +20,7 @@ import pytest
 
 from lanepilot.perf.netns import Lab, can_run
 from tests.pipeline import Run, TestPty
-from tests.twoboard.boards import ENV, Background, Probe, board, rogue
+from tests.twoboard.boards import ENV, Background, Probe, board, link, rogue
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(can_run() is not None, reason=str(can_run()))]
 
@@ -210,3 +210,42 @@ def test_viewer_reads_everything(tmp_path: Path, lab: Lab, certs: Path, pty: Tes
     assert wanted <= seen, seen
     sections = {json.loads(r["payload"])["section"] for r in report["replies"]}
     assert {"hough", "tracking", "pid"} <= sections, (report, stderr[-2000:])
+
+
+def _laptop_control(lab: Lab, certs: Path, vehicle: str, command: str, role: str) -> subprocess.CompletedProcess[str]:
+    """``lanepilot COMMAND`` from the third host (a laptop) over board B's TLS link with ``role``'s certificate."""
+    argv = [sys.executable, "-m", "lanepilot.cli", command, "--vehicle", vehicle, "--connect", link(lab),
+            "--certs", str(certs), "--role", role]
+    return subprocess.run(lab.hosts["c"].command(argv), capture_output=True, text=True, timeout=120, env=ENV)
+
+
+def test_only_the_operator_certificate_stops_and_arms_the_car_from_a_laptop(tmp_path: Path, lab: Lab, certs: Path,
+                                                                           pty: TestPty) -> None:
+    b = board(tmp_path, lab, certs, "B", "operate", serial=pty)
+    a = board(tmp_path, lab, certs, "A", "operate")
+    try:
+        b.wait_up()
+        a.wait_up()
+        assert pty.wait_for(lambda v: sum(1 for _, x in v if x != 0) >= 10, 30), b.stderr()
+        for role in ("viewer", "tuner"):
+            sent = time.monotonic()
+            result = _laptop_control(lab, certs, "operate", "stop", role)
+            assert result.returncode == 0, (role, result.stderr[-2000:])
+            assert pty.wait_for(lambda v, s=sent: sum(1 for t, x in v if t > s + 1.0 and x != 0) >= 10, 20), \
+                f"board B stopped driving after the {role}'s stop: {b.stderr()[-2000:]}"
+            assert not any(x == 0 for t, x in pty.snapshot() if t > sent), f"the {role}'s stop reached the car"
+        stopped = time.monotonic()
+        result = _laptop_control(lab, certs, "operate", "stop", "operator")
+        assert result.returncode == 0, result.stderr[-2000:]
+        assert pty.wait_for(lambda v: sum(1 for t, x in v if t > stopped and x == 0) >= 5, 20), "no stop"
+        latched = next(t for t, x in pty.snapshot() if t > stopped and x == 0)
+        assert pty.wait_for(lambda v: sum(1 for t, _ in v if t > latched) >= 10, 20), "keepalive stopped"
+        assert {x for t, x in pty.snapshot() if t > latched} == {0}, "drove while emergency-stopped"
+        armed = time.monotonic()
+        result = _laptop_control(lab, certs, "operate", "arm", "operator")
+        assert result.returncode == 0, result.stderr[-2000:]
+        assert pty.wait_for(lambda v: any(t > armed and x != 0 for t, x in v), 20), "the operator's arm did not drive"
+    finally:
+        for run in (a, b):
+            run.stop()
+            run.close()
