@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
 
 def cmd_soak(args: argparse.Namespace) -> int:
     from lanepilot.base.config import ConfigError
-    from lanepilot.perf.soak.report import write
+    from lanepilot.perf.soak.report import write, write_samples
     from lanepilot.perf.soak.run import SoakOptions, soak
     from lanepilot.perf.soak.verdict import judge
 
@@ -48,6 +48,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
     extra = tuple(a for a in args.run_args if a != "--")
     options = SoakOptions(args.minutes, args.chaos, args.seed, args.fps, args.sample_s, extra, args.boards)
     run = soak(options, args.out)
+    write_samples(run, args.out)
     verdict = judge(run)
     for path in write(run, verdict, args.out, plot=args.plot):
         log.info("wrote %s", path)

@@ -123,7 +123,7 @@ def judge(record: FaultRecord, values: list[tuple[float, int]], motors: list[Mot
 
 def judge_all(records: list[FaultRecord], values: list[tuple[float, int]], motors: list[MotorChange],
               unsafe: list[tuple[float, str]], run_start_s: float, run_end_s: float) -> list[FaultResult]:
-    ends = [r.started_s for r in records[1:]] + [run_end_s]
+    ends = [r.started_s for r in records[1:]] + [run_end_s] if records else []
     return [judge(r, values, motors, unsafe, run_start_s, end) for r, end in zip(records, ends, strict=True)]
 
 

@@ -29,6 +29,13 @@ def write(run: SoakRun, verdict: Verdict, out: Path, plot: bool = True) -> list[
     return paths
 
 
+def write_samples(run: SoakRun, out: Path) -> Path:
+    """The resource samples on their own, written before anything is judged, so a run is never lost."""
+    path = out / "samples.json"
+    path.write_text(json.dumps([_reading_json(r, run.started_s) for r in run.resources.readings]))
+    return path
+
+
 def _reading_json(reading: Any, start: float) -> dict[str, Any]:
     return {"t_s": round(reading.t_s - start, 2), "footprint_kb": reading.footprint_kb, "shm_files": reading.shm_files,
             "shm_kb": reading.shm_kb,

@@ -85,3 +85,7 @@ def test_motors_already_off_count_as_stopped_at_once() -> None:
     motors = [MotorChange(0.0, True, 1, 1), MotorChange(5.0, False, 0, 0)]
     assert motors_off_at(motors, 6.0, 7.0) == 6.0
     assert motors_off_at(motors, 4.0, 4.5) is None
+
+
+def test_a_run_without_faults_has_no_fault_results() -> None:
+    assert judge_all([], _driving(0, 5.0), [MotorChange(0.0, True, 1, 1)], [], 0.0, 5.0) == []
