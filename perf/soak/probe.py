@@ -4,7 +4,8 @@ It joins the board's hub like any tool. Liveliness tells when a killed stage is 
 recovery is measured from); the stages' stats tell how many malformed payloads each dropped; control
 arms the car at the start and drives the emergency-stop and disarm faults. ``garbage`` is the outside
 client of the chaos schedule: for a while it puts payloads on every topic that must not decode (random
-bytes, real messages cut short, wrong magic, another type's header), never a well-formed message.
+bytes, real messages cut short, wrong magic, another type's header), never a well-formed message. The
+probe subscribes to nothing heavy while the car just drives, so it does not load what it measures.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from lanepilot.bus.node import declare_publisher, watch_alive, watch_stats
 from lanepilot.bus.topics import CONTROL, FRAMES, TOPICS, stats_key
 
 GARBAGE_RATE_HZ = 50.0
+SAMPLE_WAIT_S = 1.0
 NO_TYPE = 200
 """Type ids from here up belong to no message: a header retyped to one can never pass for a command."""
 SAMPLE_TOPICS = ("frames", "edges", "lanes", "steering", "decisions")
@@ -54,8 +56,6 @@ class Probe:
     def __post_init__(self) -> None:
         self._subs = [watch_alive(self.session, self.vehicle, self._on_alive),
                       watch_stats(self.session, self.vehicle, self._on_stats)]
-        self._subs += [self.session.declare_subscriber(TOPICS[name].key(self.vehicle), self._sampler(name))
-                       for name in SAMPLE_TOPICS]
         self._control = declare_publisher(self.session, self.vehicle, CONTROL)
 
     def _on_alive(self, sample: zenoh.Sample) -> None:
@@ -121,8 +121,24 @@ class Probe:
             time.sleep(0.02)
         return sent
 
+    def _take_samples(self) -> None:
+        """A real payload of each pipeline topic, to mangle. Subscribed only for as long as that takes: a
+        subscriber to frames for the whole run would have the hub relay 7 MB/s to the soak and load the
+        pipeline it measures."""
+        missing = [name for name in SAMPLE_TOPICS if name not in self._samples]
+        if not missing:
+            return
+        subs = [self.session.declare_subscriber(TOPICS[name].key(self.vehicle), self._sampler(name))
+                for name in missing]
+        deadline = time.monotonic() + SAMPLE_WAIT_S
+        while time.monotonic() < deadline and any(name not in self._samples for name in missing):
+            time.sleep(0.02)
+        for sub in subs:
+            sub.undeclare()
+
     def garbage(self, seconds: float, rng: random.Random, stop: threading.Event) -> None:
         """Malformed payloads on every topic at ``GARBAGE_RATE_HZ`` for ``seconds``."""
+        self._take_samples()
         keys = [t.key(self.vehicle) for t in TOPICS.values() if "*" not in t.suffix]
         keys.append(stats_key(self.vehicle, "soak"))
         pubs = [self.session.declare_publisher(k) for k in keys]

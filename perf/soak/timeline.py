@@ -1,7 +1,9 @@
 """The run's trace as a timeline: latency p50 / p99, frames decided and dropped, per minute (or bin).
 
 A frame is decided when the serial stage wrote or kept its command (the launcher's trace, one line
-per frame). Keepalive lines repeat an old frame and are left out of latency. Drops are the frame ids
+per decision). A keepalive that falls due as a frame arrives is that frame's decision and counts; one
+that repeats the last frame while no new one comes (as do the stale stops of a frozen pipeline) is
+the same frame again and is left out. Drops are the frame ids
 the capture stage numbered that never reached a decision; a restarted capture stage numbers afresh,
 so ids are counted per run of increasing ids.
 """
@@ -17,7 +19,6 @@ from lanepilot.perf.metrics import percentile
 from lanepilot.perf.soak.resources import Reading
 
 RESTART_GAP = 30
-FRESH = ("change", "unchanged", "stop", "stale", "disarmed", "estop", "port_down")
 
 
 @dataclass(frozen=True)
@@ -52,12 +53,12 @@ def read_trace(path: Path) -> list[Decided]:
                 record = json.loads(line)
             except ValueError:
                 continue  # the last line of a trace cut by a kill
-            if record.get("reason") not in FRESH or not record.get("capture_ns"):
+            if not record.get("capture_ns"):
                 continue
             decided.append(Decided((record["capture_ns"] + record["latency_ms"] * 1e6) / 1e9,
                                    int(record["frame"]), float(record["latency_ms"])))
     decided.sort(key=lambda d: d.t_s)
-    return decided
+    return [d for i, d in enumerate(decided) if i == 0 or d.frame != decided[i - 1].frame]
 
 
 def dropped_ids(frames: list[int]) -> int:

@@ -19,7 +19,7 @@ from lanepilot.perf.soak.budgets import (
 )
 from lanepilot.perf.soak.invariants import FaultResult, judge_all, unsafe_outside
 from lanepilot.perf.soak.run import SoakRun
-from lanepilot.perf.soak.timeline import Bin, bins, latency_in, read_trace, with_cpu
+from lanepilot.perf.soak.timeline import Bin, bins, dropped_ids, latency_in, read_trace, with_cpu
 
 MIN_FAULTS_PER_MINUTE = 2.0
 
@@ -41,8 +41,10 @@ def judge(run: SoakRun) -> Verdict:
     spans = windows(run.started_s, run.ended_s)
     width = 60.0 if run.options.minutes > 5 else 15.0
     timeline = with_cpu(bins(decided, run.started_s, run.ended_s, width), run.resources.readings, run.started_s)
-    frames = sum(b.frames for b in timeline)
-    dropped = sum(b.dropped for b in timeline)
+    driving = [d for d in decided if run.started_s <= d.t_s <= run.ended_s]
+    frames = len(driving)
+    dropped = dropped_ids([d.frame for d in driving])  # over the run at once: a frame decided just after a bin's
+    # end is not a drop of that bin
     checks: list[Check] = []
     readings = run.resources.readings
     first, last = latency_in(decided, *spans.first), latency_in(decided, *spans.last)

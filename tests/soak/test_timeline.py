@@ -17,14 +17,15 @@ def test_dropped_ids_count_gaps_and_a_restarted_capture_is_not_a_gap() -> None:
     assert dropped_ids([900, 901, 903, 1, 2, 4]) == 2  # capture restarted and numbers afresh
 
 
-def test_the_trace_becomes_bins_without_keepalives(tmp_path: Path) -> None:
+def test_the_trace_becomes_bins_and_a_repeated_frame_counts_once(tmp_path: Path) -> None:
     trace = tmp_path / "trace.jsonl"
     lines = []
     for frame in range(1, 121):
         if frame == 50:
             continue  # dropped
         capture_ns = int(frame / 30 * 1e9)
-        lines.append({"frame": frame, "capture_ns": capture_ns, "latency_ms": 10.0 + frame % 10, "reason": "change"})
+        reason = "keepalive" if frame % 25 == 0 else "change"  # a keepalive due as the frame came: its decision
+        lines.append({"frame": frame, "capture_ns": capture_ns, "latency_ms": 10.0 + frame % 10, "reason": reason})
     lines.append({"frame": 120, "capture_ns": int(4.05e9), "latency_ms": 900.0, "reason": "keepalive"})
     trace.write_text("\n".join(json.dumps(x) for x in lines) + "\n{\"frame\": 1")
     decided = read_trace(trace)
