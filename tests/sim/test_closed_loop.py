@@ -94,14 +94,15 @@ def test_markers_cut_for_a_long_stretch_stop_tracking_after_8_frames_and_the_car
     assert summary["firmware"]["watchdog_trips"] == 0, "a commanded stop, not the watchdog"
 
 
-def test_stalled_pipeline_is_stopped_by_the_firmware_watchdog(tmp_path: Path) -> None:
+def test_a_frozen_serial_stage_is_stopped_by_the_launchers_own_stop(tmp_path: Path) -> None:
+    """The serial stage frozen (SIGSTOP) cannot write; the launcher sees it and writes the stop itself, well
+    before the firmware's 500 ms watchdog would (the watchdog itself: tests/firmware)."""
     code, summary, records, err = run_sim(tmp_path, "stall", "--track", str(TRACKS / "straight.toml"), "--no-video",
                                           "--fps", "10", "--stall-serial-at", "4", "--decision-timeout", "0.1")
-    assert "serial stage (pid" in err and "frozen" in err, err[-3000:]
+    assert "serial stage (pid" in err and "the launcher writes stops" in err, err[-3000:]
     assert summary["end"] == "stopped", summary
-    assert summary["firmware"]["watchdog_trips"] >= 1, summary
     stalled = [r for r in records if r["t_s"] >= 4.0]
-    assert stalled and all(not r["decision"] for r in stalled[1:]), "the UART went quiet"
+    assert stalled and all(not r["decision"] for r in stalled[1:]), "the frozen stage decided nothing"
     driving_before = [r for r in records if 2.5 < r["t_s"] < 4.0]
     assert driving_before and all(r["motors_on"] for r in driving_before)
     # --decision-timeout is wall time: a loaded machine may lose a decision before the stall too (its
@@ -109,7 +110,7 @@ def test_stalled_pipeline_is_stopped_by_the_firmware_watchdog(tmp_path: Path) ->
     decided = [r for r in driving_before if r["decision"]]
     assert len(decided) >= len(driving_before) / 2 and all(r["value"] not in (None, 0) for r in decided)
     off = next(r["t_s"] for r in records if r["t_s"] >= 4.0 and not r["motors_on"])
-    assert 4.4 <= off <= 4.7, "the watchdog (500 ms) stops the motors, not a stop command"
+    assert off < 4.45, "the launcher's stop, before the firmware's watchdog (500 ms) would"
     assert records[-1]["speed_mps"] < 0.005
 
 
