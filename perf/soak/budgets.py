@@ -63,6 +63,10 @@ def _memory_kb(reading: Reading) -> int:
 
 
 def memory_check(readings: list[Reading], spans: Windows) -> Check:
+    """The footprint where it was read (root); a reading without one (a process gone mid-read) is left out
+    rather than mixed in as RSS, which counts shared pages many times over."""
+    if any(r.footprint_kb is not None for r in readings):
+        readings = [r for r in readings if r.footprint_kb is not None]
     first, last = _inside(readings, spans.first), _inside(readings, spans.last)
     what = "footprint" if readings and readings[-1].footprint_kb is not None else "RSS"
     if not first or not last:

@@ -23,8 +23,9 @@ def plot_soak(run: SoakRun, verdict: Verdict, path: Path) -> Path:
     t = [(r.t_s - start) / 60 for r in readings]
     fig, axes = plt.subplots(4, 1, figsize=(11, 12), sharex=True)
     memory, latency, counts, faults = axes
-    if readings and readings[-1].footprint_kb is not None:
-        memory.plot(t, [(r.footprint_kb or 0) / 1024 for r in readings], label="footprint (distinct pages)")
+    if any(r.footprint_kb is not None for r in readings):
+        memory.plot(t, [r.footprint_kb / 1024 if r.footprint_kb is not None else float("nan") for r in readings],
+                    label="footprint (distinct pages)")
     memory.plot(t, [sum(p.rss_kb for p in r.processes.values()) / 1024 for r in readings], label="RSS, summed")
     memory.plot(t, [r.shm_kb / 1024 for r in readings], label="/dev/shm (Zenoh)")
     memory.set_ylabel("MB")
