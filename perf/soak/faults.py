@@ -24,8 +24,10 @@ DISARM = "disarm"
 LINK_CUT = "link-cut"
 THROTTLE = "throttle"
 
-REMOVES_STEERING = frozenset({KILL, PAUSE, ESTOP, DISARM, LINK_CUT, THROTTLE})
-"""Faults after which the car has no fresh steering (or must not use it): each must end in a stop."""
+REMOVES_STEERING = frozenset({KILL, PAUSE, ESTOP, DISARM, LINK_CUT})
+"""Faults after which the car has no fresh steering (or must not use it): each must end in a stop. A
+throttled link still delivers frames, late and few: its stop is measured and reported, not required
+(the serial stage on board B cannot tell a late frame from board A's clock; see docs/soak.md)."""
 BACKGROUND = (HOG, GARBAGE)
 TWO_BOARD = (LINK_CUT, THROTTLE)
 """Between two boards: the link cut (a pulled cable), and throttled to 1 Mbit/s, far below the frames'
