@@ -24,13 +24,17 @@ PROC = Path("/proc")
 FROZEN_STATES = ("T", "t")
 
 
+def process_state(pid: int) -> str | None:
+    """The state letter of ``pid`` in ``/proc/PID/stat`` (R, S, T, Z, ...); None once it is gone."""
+    try:
+        return (PROC / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return None
+
+
 def frozen(pid: int) -> bool:
     """Whether ``pid`` is stopped by a signal or a tracer (it cannot run, so it cannot write)."""
-    try:
-        state = (PROC / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state in FROZEN_STATES
+    return process_state(pid) in FROZEN_STATES
 
 
 class SerialGuard:

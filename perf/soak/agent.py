@@ -20,7 +20,7 @@ import threading
 import time
 from collections.abc import Sequence
 
-from lanepilot.perf.soak.probe import AliveEvent
+from lanepilot.perf.soak.probe import AliveEvent, wait_up
 
 log = logging.getLogger("soak")
 
@@ -103,17 +103,8 @@ class RemoteProbe:
         self._proc.stdin.write(json.dumps(request) + "\n")
         self._proc.stdin.flush()
 
-    def up_after(self, name: str, t_s: float) -> float | None:
-        with self._lock:
-            return next((e.t_s for e in self.alive if e.name == name and e.up and e.t_s > t_s), None)
-
     def wait_up(self, name: str, after_s: float, timeout_s: float) -> float | None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if (t := self.up_after(name, after_s)) is not None:
-                return t
-            time.sleep(0.02)
-        return None
+        return wait_up(self.alive, self._lock, name, after_s, timeout_s)
 
     def control(self, command: str, wait_s: float = 3.0) -> float:
         self._send({"command": command})

@@ -6,40 +6,21 @@ maps it (other Zenoh programs on the machine keep theirs mapped, so they are nev
 
 from __future__ import annotations
 
-from pathlib import Path
-
+from lanepilot.launch.shmjanitor import SHM, SUFFIX, mapped_segments
 from lanepilot.perf.procfs import role_of
 from lanepilot.perf.soak.resources import alive
-
-PROC = Path("/proc")
-SHM = Path("/dev/shm")
 
 
 def zenoh_segments() -> set[str]:
     try:
-        return {p.name for p in SHM.iterdir() if p.name.endswith(".zenoh")}
+        return {p.name for p in SHM.iterdir() if p.name.endswith(SUFFIX)}
     except OSError:
         return set()
 
 
-def _mapped() -> set[str]:
-    names: set[str] = set()
-    for entry in PROC.iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            maps = (entry / "maps").read_text()
-        except OSError:
-            continue
-        for line in maps.splitlines():
-            if "/dev/shm/" in line:
-                names.add(line.rsplit("/", 1)[-1].strip())
-    return names
-
-
 def leaked_segments(before: set[str]) -> list[str]:
     new = zenoh_segments() - before
-    return sorted(new - _mapped()) if new else []
+    return sorted(new - mapped_segments()) if new else []
 
 
 def orphans(pids_seen: dict[int, str]) -> list[str]:

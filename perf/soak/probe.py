@@ -40,6 +40,18 @@ class AliveEvent:
     up: bool
 
 
+def wait_up(events: list[AliveEvent], lock: threading.Lock, name: str, after_s: float,
+            timeout_s: float) -> float | None:
+    """When ``name`` next came up after ``after_s`` (its token declared), waiting up to ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        with lock:
+            up = next((e.t_s for e in events if e.name == name and e.up and e.t_s > after_s), None)
+        if up is not None or time.monotonic() >= deadline:
+            return up
+        time.sleep(0.02)
+
+
 @dataclass
 class Probe:
     session: zenoh.Session
@@ -81,32 +93,13 @@ class Probe:
                 self._samples[name] = sample.payload.to_bytes()
         return keep
 
-    def up_after(self, name: str, t_s: float) -> float | None:
-        """When ``name`` next came up after ``t_s`` (its token declared), or None."""
-        with self._lock:
-            return next((e.t_s for e in self.alive if e.name == name and e.up and e.t_s > t_s), None)
-
-    def is_up(self, name: str) -> bool:
-        with self._lock:
-            events = [e for e in self.alive if e.name == name]
-        return bool(events) and events[-1].up
-
     def wait_up(self, name: str, after_s: float, timeout_s: float) -> float | None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if (t := self.up_after(name, after_s)) is not None:
-                return t
-            time.sleep(0.02)
-        return None
+        return wait_up(self.alive, self._lock, name, after_s, timeout_s)
 
     def errors_by_process(self) -> dict[str, dict[str, int]]:
         """``stage/pid`` -> malformed payloads per topic, as last reported."""
         with self._lock:
             return {f"{stage}/{pid}": dict(counts) for (stage, pid), counts in self.decode_errors.items()}
-
-    def malformed_total(self) -> int:
-        with self._lock:
-            return sum(sum(counts.values()) for counts in self.decode_errors.values())
 
     def control(self, command: str, wait_s: float = 3.0) -> float:
         """Send arm / disarm / estop (three times, as ``lanepilot arm`` does); the time of the first."""

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lanepilot.launch.serialguard import process_state
 from lanepilot.perf.procfs import LAUNCHER, children, cpu_seconds, footprint_kb, role_of
 
 PROC = Path("/proc")
@@ -104,11 +105,7 @@ def shm_usage() -> tuple[int, int]:
 
 def alive(pid: int) -> bool:
     """Running, and not a zombie waiting for its parent."""
-    try:
-        state = (PROC / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return False
-    return state != "Z"
+    return process_state(pid) not in (None, "Z")
 
 
 def tree(launcher: int) -> dict[str, int]:
