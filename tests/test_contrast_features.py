@@ -88,3 +88,14 @@ def test_a_light_mirrored_in_the_floor_is_a_spot_not_tape() -> None:
     image = _vertical_tape(image, 220, 16, (230, 230, 230))
     found = _columns_found(image)
     assert len(found) == 1 and abs(int(found[0]) - 220) <= 1, found
+
+
+def test_a_piece_of_tape_the_frame_cuts_is_kept_where_a_spot_like_it_is_dropped() -> None:
+    """A tape leaving the frame through a corner shows only a short piece (a tight turn, a low camera):
+    as short and round as a spot, but cut by the frame's side or the ROI's top, so it stays tape."""
+    image = _floor((90, 90, 90))
+    cv2.line(image, (-6, 138), (24, 120), (230, 230, 230), 14)  # into the top-left corner
+    cv2.circle(image, (200, 180), 10, (250, 250, 250), -1)  # the same size, whole in the frame
+    edges = contrast_lines(image[120:], 120, HEIGHT, PARAMS)
+    ys, xs = np.nonzero(edges)
+    assert xs.size > 0 and np.all(xs < 40), sorted(set(xs.tolist()))

@@ -4,7 +4,10 @@ Each camera model in ``sim/cameras`` (lens, mount, sensor) needs a detector prof
 lane and tape widths, bands). Rather than deriving them by hand, this drives the car a few metres
 down the simulator's straight in the plain ``studio`` world, a few poses with small offsets and
 yaws as a user's calibration drive would, and runs ``lanepilot calibrate``'s own measurement
-(``--car``, ``--features auto``) on the frames at the working size, as capture resizes them. The
+(``--car``) on the frames at the working size, as capture resizes them. The feature map is the
+default detector's floor-free ``contrast``, not one calibration picks: a camera model is driven on
+every floor, and a map chosen on the studio's white tape (bright ridges) finds nothing of the tiles'
+black tape or the wood's blue. The
 result is written to ``lanepilot/cameras/sim-<model>.toml``; a test measures one camera again and
 compares, so the committed profiles cannot drift from what calibrate measures.
 """
@@ -71,10 +74,10 @@ def drive_frames(camera: str, poses: tuple[tuple[float, float, float], ...] = PO
 
 
 def measure(camera: str, poses: tuple[tuple[float, float, float], ...] = POSES) -> Measured:
-    """Calibrate's measurement (``--car``, ``--features auto``) on one camera model's drive."""
+    """Calibrate's measurement (``--car``, the preset's own feature map) on one camera model's drive."""
     config = load_config(preset=PRESET, camera=START_PROFILE)
     frames = drive_frames(camera, poses)
-    result, _ = calibrate_images(config, frames, segments_of(config, frames), car=True)
+    result, _ = calibrate_images(config, frames, segments_of(config, frames), car=True, auto_features=False)
     return Measured(camera, result, config)
 
 
@@ -84,7 +87,7 @@ def profile_text(measured: Measured) -> str:
                                                           f"{measured.camera})")
     header = (f'# Camera profile "sim-{measured.camera}": the simulator\'s camera model "{measured.camera}" '
               f"(sim/cameras/{measured.camera}.toml),\n"
-              f"# made by `lanepilot calibrate --car --features auto` (its measurement, in process) from "
+              f"# made by `lanepilot calibrate --car --features config` (its measurement, in process) from "
               f"{len(POSES)} frames of the\n"
               f"# simulator's straight in the {WORLD} world, poses with small offsets and yaws. Made by "
               f"`{COMMAND}`;\n"

@@ -82,9 +82,9 @@ def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold
 _CHANNEL_SUM = np.ones((1, 3), np.float32)
 
 
-def _not_glare(mask: np.ndarray, widths: np.ndarray) -> np.ndarray:
+def _not_glare(mask: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> np.ndarray:
     """``mask`` without its glare: connected parts no longer than ``ELONGATION`` tape widths (at their
-    middle row) and about as tall as they are wide (``ROUND``).
+    middle row), about as tall as they are wide (``ROUND``), and whole in the frame.
 
     A light's reflection in a glossy floor is a round spot about a tape wide: it passes the band test
     across and down alike. Tape, even a worn stub of it, is a band: longer than a tape is wide, or at
@@ -96,7 +96,13 @@ def _not_glare(mask: np.ndarray, widths: np.ndarray) -> np.ndarray:
     w, h = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
     extent, side = np.maximum(w, h), np.minimum(w, h)
     middle = np.clip(stats[:, cv2.CC_STAT_TOP] + h // 2, 0, len(widths) - 1)
-    drop = (extent < ELONGATION * widths[middle]) & (extent < ROUND * side)
+    left, top = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
+    # A part the frame cuts (its left or right edge, or the ROI's top row) may be tape running out of
+    # view, seen only as a short piece in a corner: kept (``keep_cut``). Its centreline near the edge
+    # is pulled inwards (the outer side is read inside the tape), which calibration, fitting lines on
+    # a straight, cannot afford.
+    cut = ((left == 0) | (left + w >= mask.shape[1]) | (top == 0)) if keep_cut else np.zeros(count, bool)
+    drop = (extent < ELONGATION * widths[middle]) & (extent < ROUND * side) & ~cut
     drop[0] = False
     if not drop.any():
         return mask
@@ -137,7 +143,7 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
 
     across = _band_mask(lab, sample(lx, ly), sample(rx, ry), threshold)
     along = _band_mask(lab, sample(ux, uy), sample(dx, dy), threshold)
-    kept = _not_glare(across | along, widths)
+    kept = _not_glare(across | along, widths, params.contrast_keep_cut)
     across &= kept
     along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
