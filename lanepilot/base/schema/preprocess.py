@@ -72,7 +72,7 @@ class PreprocessParams:
     dot_contrast: float = 0.0  # ours, off: ridge contrast a raised pavement marker needs, seen both ways
     dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
     contrast_min_distance: float = 18.0  # ours ("contrast"): Lab L1 distance from the floor on both sides
-    contrast_keep_cut: bool = True  # ours ("contrast"): a short piece the frame's side or the ROI's top cuts is tape, not a spot
+    contrast_keep_cut: bool = True  # ours ("contrast"): a short piece the frame cuts is tape, not a spot
     horizon_fraction: float = -1.0  # ours ("contrast"): where tape narrows to nothing; < 0 = one width for all rows
 
     def __post_init__(self) -> None:
