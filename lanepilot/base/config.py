@@ -21,6 +21,7 @@ import lanepilot.deploy as deploy
 from lanepilot.base.protocol import PROTOCOLS
 from lanepilot.base.schema.bus import TOPOLOGIES, BusConfig
 from lanepilot.base.schema.hough import METHODS, HoughParams
+from lanepilot.base.schema.lanes import LANE_MODELS, LanesConfig
 from lanepilot.base.schema.pid import PidParams
 from lanepilot.base.schema.preprocess import PreprocessParams
 from lanepilot.base.schema.tracking import SMOOTHINGS, TrackingParams
@@ -118,6 +119,7 @@ class AppConfig:
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
     scheduling: SchedulingConfig = field(default_factory=SchedulingConfig)
     pid: PidParams = field(default_factory=PidParams)
+    lanes: LanesConfig = field(default_factory=LanesConfig)
 
 
 SECTIONS: dict[str, type] = {
@@ -130,6 +132,7 @@ SECTIONS: dict[str, type] = {
     "launcher": LauncherConfig,
     "scheduling": SchedulingConfig,
     "pid": PidParams,
+    "lanes": LanesConfig,
 }
 TOP_LEVEL = ("vehicle", "preset", "camera")
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
@@ -137,6 +140,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("bus", "topology"): TOPOLOGIES,
     ("hough", "method"): METHODS,
     ("tracking", "smoothing"): SMOOTHINGS,
+    ("lanes", "model"): LANE_MODELS,
 }
 
 Layer = tuple[str, dict[str, Any]]
