@@ -2,7 +2,8 @@
 
 Each type declares its wire layout in a ``SPEC`` and inherits encoding and decoding from
 ``codec.Message``; this module says what the fields mean and checks a decoded message is consistent
-(``validate``), so adding or extending a type touches only this file and never the codec.
+(``validate``), so adding or extending a type touches only this file (and ``layouts``, which keeps
+the layouts a type had before, for old recordings) and never the codec.
 """
 
 from __future__ import annotations
@@ -12,7 +13,23 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from lanepilot.base.codec import MAGIC, DecodeError, FieldSpec, Message, MessageSpec
+from lanepilot.base.codec import DecodeError, FieldSpec, Message, MessageSpec
+from lanepilot.base.layouts import (
+    GEOMETRY,
+    LANES_BLOB_DOC,
+    LANES_FIELDS_V2,
+    STEERING_FIELDS_V1,
+    TRUTH,
+    LanesV1,
+    LanesV2,
+    SteeringV1,
+    lane_fields,
+    read_earlier,
+)
+from lanepilot.base.schema.lanes import LANE_MODELS
+
+_LanesV1 = LanesV1
+"""The version 1 layout of ``Lanes`` under the name recordings' readers and tests know it by."""
 
 
 def _blob_bytes(value: Any) -> bytes:
@@ -21,30 +38,13 @@ def _blob_bytes(value: Any) -> bytes:
     return bytes(value)
 
 
-def _lane_fields(side: str) -> tuple[FieldSpec, ...]:
-    return (
-        FieldSpec(f"{side}_slope", "d", f"{side} lane: y = slope*x + intercept, image px, NaN if none"),
-        FieldSpec(f"{side}_intercept", "d", f"{side} lane intercept, NaN if none"),
-    )
-
-
-_GEOMETRY = (
-    FieldSpec("width", "H", "image width, px"),
-    FieldSpec("height", "H", "image height, px"),
-)
-_TRUTH = (
-    FieldSpec("truth_center", "d", "true lane centre as a fraction of the width (synthetic sources), NaN if unknown"),
-    FieldSpec("truth_row", "d", "row of truth_center as a fraction of the height, NaN if unknown"),
-)
-
-
 @dataclass
 class Frame(Message):
     """A camera frame at the working size, as raw pixels."""
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
         1, "Frame", 1,
-        _GEOMETRY + (FieldSpec("channels", "B", "1 = gray, 3 = BGR"),) + _TRUTH,
+        GEOMETRY + (FieldSpec("channels", "B", "1 = gray, 3 = BGR"),) + TRUTH,
         blob="pixels", blob_doc="uint8 pixels, row-major, height*width*channels bytes",
     )
     width: int = 0
@@ -75,10 +75,10 @@ class Edges(Message):
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
         2, "Edges", 1,
-        _GEOMETRY + (
+        GEOMETRY + (
             FieldSpec("roi_top", "H", "first row of the region of interest"),
             FieldSpec("encoding", "B", "0 = raw uint8 0/255, 1 = numpy.packbits of (pixel > 0)"),
-        ) + _TRUTH,
+        ) + TRUTH,
         blob="data", blob_doc="edge pixels in the given encoding",
     )
     width: int = 0
@@ -108,24 +108,12 @@ class Edges(Message):
         return (bits * np.uint8(255)).reshape(self.height, self.width)
 
 
-_LANES_FIELDS_V1 = (
-    _GEOMETRY + (FieldSpec("roi_top", "H", "first row of the region of interest"),)
-    + _lane_fields("left") + _lane_fields("right") + (
-        FieldSpec("n_segments", "H", "raw Hough segments"),
-        FieldSpec("n_left", "H", "segments classified left"),
-        FieldSpec("n_right", "H", "segments classified right"),
-    ) + _TRUTH
+_CENTRE_LANES = (
+    FieldSpec("model", "B", "index into LANE_MODELS: what hough looked for"),
+    *lane_fields("centre"),
+    FieldSpec("centre_bow", "d", "centre line's bend, as left_bow; NaN for a straight line"),
+    FieldSpec("n_centre", "H", "votes (feature pixels, by depth) of the centre line"),
 )
-_LANES_BLOB_DOC = "int16 (N, 4) x1 y1 x2 y2 of the raw segments, possibly empty"
-
-
-def _bow_field(side: str) -> FieldSpec:
-    return FieldSpec(
-        f"{side}_bow", "d",
-        f"{side} lane's bend: px its x lies off the line (its chord from roi_top to the bottom row) midway "
-        "between those rows, x = chord + 4*bow*s*(1-s) with s = (y - roi_top)/(height - 1 - roi_top); "
-        "NaN for a straight lane",
-    )
 
 
 @dataclass
@@ -135,12 +123,14 @@ class Lanes(Message):
     Version 2 adds each lane's bow: a lane may be a second-order curve, carried as its chord between
     the ROI's top and bottom rows (the slope and intercept, so a reader that knows straight lines
     still has the right x at both rows, where tracking measures and steers) and how far its middle
-    bows off that chord. Version 1 payloads (recordings) still decode, as straight lanes.
+    bows off that chord. Version 3 adds the lane model and the centre line (issue 17): with
+    ``centre`` the one line the car follows, and no left or right lane; with ``centre+edge`` the
+    road's centre line, which is also the left lane (the edge line being the right one). Versions 1
+    and 2 (recordings) still decode, as the pair model with straight (v1) or bent (v2) lanes.
     """
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
-        3, "Lanes", 2, _LANES_FIELDS_V1 + (_bow_field("left"), _bow_field("right")),
-        blob="segments", blob_doc=_LANES_BLOB_DOC,
+        3, "Lanes", 3, LANES_FIELDS_V2 + _CENTRE_LANES, blob="segments", blob_doc=LANES_BLOB_DOC,
     )
     width: int = 0
     height: int = 0
@@ -156,42 +146,23 @@ class Lanes(Message):
     truth_row: float | None = None
     left_bow: float | None = None
     right_bow: float | None = None
+    model: int = 0
+    centre_slope: float | None = None
+    centre_intercept: float | None = None
+    centre_bow: float | None = None
+    n_centre: int = 0
     segments: bytes = b""
 
     @classmethod
     def decode(cls, payload: bytes | bytearray | memoryview) -> Lanes:
-        """Version 2, or a version 1 payload read as straight lanes; any other version is a DecodeError."""
-        view = memoryview(payload)
-        if len(view) > 3 and view[0:2] == MAGIC and view[2] == cls.SPEC.type_id and view[3] == _LanesV1.SPEC.version:
-            old = _LanesV1.decode(view)
-            return cls(header=old.header, **{f.name: getattr(old, f.name) for f in _LanesV1.SPEC.fields},
-                       segments=old.segments)
-        return super().decode(view)
+        """Version 3, or a version 1 or 2 payload read as the pair model; any other version is a DecodeError."""
+        return read_earlier(cls, payload, (LanesV1, LanesV2)) or super().decode(payload)
 
     def validate(self) -> None:
         if len(self.segments) % 8 or self.width == 0:
             raise DecodeError(f"Lanes: {len(self.segments)} segment bytes, width {self.width}")
-
-
-@dataclass
-class _LanesV1(Message):
-    """The version 1 layout of ``Lanes`` (straight lanes only), kept to read old recordings."""
-
-    SPEC: ClassVar[MessageSpec] = MessageSpec(3, "Lanes", 1, _LANES_FIELDS_V1, blob="segments",
-                                              blob_doc=_LANES_BLOB_DOC)
-    width: int = 0
-    height: int = 0
-    roi_top: int = 0
-    left_slope: float | None = None
-    left_intercept: float | None = None
-    right_slope: float | None = None
-    right_intercept: float | None = None
-    n_segments: int = 0
-    n_left: int = 0
-    n_right: int = 0
-    truth_center: float | None = None
-    truth_row: float | None = None
-    segments: bytes = b""
+        if self.model >= len(LANE_MODELS):
+            raise DecodeError(f"Lanes: model {self.model}")
 
 
 SMOOTHINGS: tuple[str, ...] = ("none", "paa", "kalman")
@@ -200,22 +171,22 @@ SIDE_STATUSES: tuple[str, ...] = ("lost", "measured", "predicted", "rejected", "
 
 @dataclass
 class Steering(Message):
-    """Tracking's decision: the tracked lanes, all three smoothed positions, and which one drives."""
+    """Tracking's decision: the tracked lanes, all three smoothed positions, and which one drives.
+
+    Version 2 adds the lane model and the tracked centre line (issue 17). With ``centre`` the
+    positions are the line's x at ``roi_top`` less ``centre_offset`` (px), so that they meet the
+    image centre when the line is where the car keeps it: the serial stage maps every model's
+    position to the same 1..99 against the image centre. Version 1 payloads still decode, as pairs.
+    """
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
-        4, "Steering", 1,
-        _GEOMETRY + (FieldSpec("roi_top", "H", "row where the position is measured"),)
-        + _lane_fields("left") + _lane_fields("right") + (
-            FieldSpec("left_status", "B", "index into SIDE_STATUSES"),
-            FieldSpec("right_status", "B", "index into SIDE_STATUSES"),
-            FieldSpec("lane_width", "d", "recent lane width at roi_top, px, NaN if unknown"),
-            FieldSpec("position_raw", "d", "midpoint of the two lanes at roi_top, px, NaN if none"),
-            FieldSpec("position_paa", "d", "past accumulated average of the position, px"),
-            FieldSpec("position_kalman", "d", "Kalman-filtered position, px"),
-            FieldSpec("smoothing", "B", "index into SMOOTHINGS: which position drives"),
-            FieldSpec("position", "d", "the driving position, px, NaN when stopped"),
-            FieldSpec("stop", "?", "true: command the motors to stop"),
-        ) + _TRUTH,
+        4, "Steering", 2,
+        STEERING_FIELDS_V1 + (
+            FieldSpec("model", "B", "index into LANE_MODELS: what was tracked"),
+            *lane_fields("centre"),
+            FieldSpec("centre_status", "B", "index into SIDE_STATUSES, of the centre line"),
+            FieldSpec("centre_offset", "d", "px the centre line is kept right of the image centre; NaN unless centre"),
+        ),
     )
     width: int = 0
     height: int = 0
@@ -235,10 +206,23 @@ class Steering(Message):
     stop: bool = True
     truth_center: float | None = None
     truth_row: float | None = None
+    model: int = 0
+    centre_slope: float | None = None
+    centre_intercept: float | None = None
+    centre_status: int = 0
+    centre_offset: float | None = None
+
+    @classmethod
+    def decode(cls, payload: bytes | bytearray | memoryview) -> Steering:
+        """Version 2, or a version 1 payload read as the pair model."""
+        return read_earlier(cls, payload, (SteeringV1,)) or super().decode(payload)
 
     def validate(self) -> None:
-        if self.smoothing >= len(SMOOTHINGS) or max(self.left_status, self.right_status) >= len(SIDE_STATUSES):
+        if self.smoothing >= len(SMOOTHINGS) or max(self.left_status, self.right_status,
+                                                    self.centre_status) >= len(SIDE_STATUSES):
             raise DecodeError("Steering: enum out of range")
+        if self.model >= len(LANE_MODELS):
+            raise DecodeError(f"Steering: model {self.model}")
         if self.width == 0:
             raise DecodeError("Steering: width 0")
 
@@ -260,7 +244,7 @@ class SerialDecision(Message):
             FieldSpec("reason", "B", "index into DECISION_REASONS"),
             FieldSpec("armed", "?", "the stage was armed"),
             FieldSpec("write_ns", "q", "CLOCK_MONOTONIC ns when the write finished (or the decision)"),
-        ) + _TRUTH,
+        ) + TRUTH,
     )
     value: int = 0
     sent: bool = False
@@ -342,7 +326,7 @@ class ViewFrame(Message):
 
     SPEC: ClassVar[MessageSpec] = MessageSpec(
         9, "ViewFrame", 1,
-        _GEOMETRY + (FieldSpec("camera_bytes", "I", "length of the camera JPEG at the start of the blob"),),
+        GEOMETRY + (FieldSpec("camera_bytes", "I", "length of the camera JPEG at the start of the blob"),),
         blob="jpeg", blob_doc="the camera JPEG (overlays drawn), then the edge map JPEG",
     )
     width: int = 0
@@ -355,7 +339,8 @@ class ViewFrame(Message):
             raise DecodeError(f"ViewFrame: camera_bytes {self.camera_bytes} of {len(self.jpeg)}")
 
 
-EARLIER_LAYOUTS: dict[tuple[int, int], MessageSpec] = {(3, 1): _LanesV1.SPEC}
+EARLIER_LAYOUTS: dict[tuple[int, int], MessageSpec] = {
+    (old.SPEC.type_id, old.SPEC.version): old.SPEC for old in (LanesV1, LanesV2, SteeringV1)}
 """(type id, version) -> the layout of an earlier version a type still decodes, for reading recordings."""
 
 MESSAGE_TYPES: tuple[type[Message], ...] = (Frame, Edges, Lanes, Steering, SerialDecision, Control, Stats, Telemetry,

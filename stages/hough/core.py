@@ -12,6 +12,11 @@ them.
 
 ``selection = "pair"`` (ours, see ``pairing``) replaces the per-side averaging by a joint search for
 the lane pair; the angle bands still decide which side a line may belong to.
+
+The lane model (``[lanes] model``, issue 17) picks what is looked for: ``pair`` is all of the above;
+``centre`` one line near the image centre (``centreline``), reported as ``centre``; ``centre+edge``
+a centre line and the edge line to its right (``centreedge``), reported as ``left`` and ``right``
+(the lane's bounds, so they steer as a pair does) with the centre line as ``centre`` too.
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line, average_lines, segment_slopes_intercepts
+from .centreedge import find_centre_edge
+from .centreline import find_centre
 from .curves import Curve
 from .pairing import pair_lanes
 from .vanishing import vote_pair
@@ -71,6 +78,9 @@ class LaneDetection:
     n_left: int
     n_right: int
     segments: np.ndarray = field(repr=False)
+    centre: Line | None = None
+    """The centre line (the ``centre`` and ``centre+edge`` lane models); None with ``pair``."""
+    n_centre: int = 0
 
 
 def theta_band_deg(angle_band_deg: tuple[float, float]) -> tuple[float, float]:
@@ -202,21 +212,7 @@ def _paired(
 def _voted(edges: np.ndarray, params: HoughParams, roi_top: int | None) -> LaneDetection:
     """The ``vp`` selection: no Hough segments; the chosen lines are the debug segments."""
     pair = vote_pair(edges, params, roi_top)
-    height = edges.shape[0]
-    top = params.horizon_fraction * (height - 1)
-    drawn: list[list[float]] = []
-    for line in (pair.left, pair.right):
-        if line is None or line.slope == 0.0:
-            continue
-        if isinstance(line, Curve):
-            # A curve is drawn as a few chords over its own rows.
-            ys = np.linspace(line.y0, height - 1, _CURVE_PIECES + 1)
-            xs = line.xs_at(ys)
-            drawn += [[xs[k], ys[k], xs[k + 1], ys[k + 1]] for k in range(_CURVE_PIECES)]
-        else:
-            drawn.append([line.x_at(top), top, line.x_at(height - 1), height - 1])
-    segments = np.asarray(drawn, dtype=np.float64).reshape(-1, 4)
-    segments = np.clip(np.nan_to_num(segments), -1e6, 1e6).astype(np.int32)
+    segments = _drawn((pair.left, pair.right), edges.shape[0], params)
     return LaneDetection(
         left=pair.left,
         right=pair.right,
@@ -227,20 +223,66 @@ def _voted(edges: np.ndarray, params: HoughParams, roi_top: int | None) -> LaneD
     )
 
 
+def _drawn(lines: tuple[Line | None, ...], height: int, params: HoughParams) -> np.ndarray:
+    """The chosen lines as debug segments: a straight line from the horizon down, a curve as chords."""
+    top = params.horizon_fraction * (height - 1)
+    drawn: list[list[float]] = []
+    for line in lines:
+        if line is None or line.slope == 0.0:
+            continue
+        if isinstance(line, Curve):
+            # A curve is drawn as a few chords over its own rows.
+            ys = np.linspace(line.y0, height - 1, _CURVE_PIECES + 1)
+            xs = line.xs_at(ys)
+            drawn += [[xs[k], ys[k], xs[k + 1], ys[k + 1]] for k in range(_CURVE_PIECES)]
+        else:
+            drawn.append([line.x_at(top), top, line.x_at(height - 1), height - 1])
+    segments = np.asarray(drawn, dtype=np.float64).reshape(-1, 4)
+    return np.clip(np.nan_to_num(segments), -1e6, 1e6).astype(np.int32)
+
+
+def _one_line_models(
+    edges: np.ndarray, params: HoughParams, roi_top: int | None, model: str, expected_x: float | None
+) -> LaneDetection:
+    """The ``centre`` and ``centre+edge`` lane models: their own finders; the lines are the debug segments."""
+    if model == "centre":
+        centre, votes = find_centre(edges, params, roi_top, expected_x)
+        left = right = None
+        n_left = n_right = 0
+    elif model == "centre+edge":
+        left, right, n_left, n_right = find_centre_edge(edges, params, roi_top)
+        centre, votes = left, n_left
+    else:
+        raise ValueError(f"unknown lane model {model!r}")
+    segments = _drawn((left, right) if model == "centre+edge" else (centre,), edges.shape[0], params)
+    return LaneDetection(left=left, right=right, n_segments=len(segments), n_left=n_left, n_right=n_right,
+                         segments=segments, centre=centre, n_centre=votes)
+
+
 def _average(slopes: np.ndarray, intercepts: np.ndarray, weights: np.ndarray | None, mask: np.ndarray) -> Line | None:
     if not mask.any():
         return None
     return average_lines(slopes[mask], intercepts[mask], None if weights is None else weights[mask])
 
 
-def detect_lanes(edges: np.ndarray, params: HoughParams | None = None, roi_top: int | None = None) -> LaneDetection:
+def detect_lanes(
+    edges: np.ndarray,
+    params: HoughParams | None = None,
+    roi_top: int | None = None,
+    model: str = "pair",
+    expected_x: float | None = None,
+) -> LaneDetection:
     """Hough on a uint8 edge map, then one averaged lane per side (None for a side with no line).
 
     ``roi_top`` (the first row preprocess kept) is where curves (``curve_max_bow``) start their chord.
+    ``model`` is the lane model; with ``centre``, ``expected_x`` is where the car keeps the line at the
+    ROI's top row (default: the image centre).
     """
     params = params if params is not None else HoughParams()
     if edges.dtype != np.uint8 or edges.ndim != 2:
         raise ValueError(f"detect_lanes expects a 2-D uint8 edge map, got {edges.dtype} {edges.shape}")
+    if model != "pair":
+        return _one_line_models(edges, params, roi_top, model, expected_x)
     if params.selection == "vp":
         return _voted(edges, params, roi_top)
     theta_step = math.radians(params.theta_resolution_deg)

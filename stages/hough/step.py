@@ -6,6 +6,7 @@ import numpy as np
 
 from lanepilot.base.messages import Edges, Lanes
 from lanepilot.base.schema.hough import HoughParams
+from lanepilot.base.schema.lanes import LANE_MODELS
 from lanepilot.stages.hough.core import detect_lanes
 from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.lanes import Line
@@ -24,20 +25,29 @@ def lane_fields(line: Line | None, side: str, roi_top: int, height: int) -> dict
 
 
 class HoughStep:
-    def __init__(self, params: HoughParams) -> None:
+    """``lane_model`` and ``centre_offset`` are the ``[lanes]`` section's: what to look for, and (for
+    ``centre``) where, as a fraction of the width right of the image centre, the car keeps its line."""
+
+    def __init__(self, params: HoughParams, lane_model: str = "pair", centre_offset: float = 0.0) -> None:
         limit_opencv_threads()
         self.params = params
+        self.lane_model = lane_model
+        self.model_index = LANE_MODELS.index(lane_model)
+        self.centre_offset = centre_offset
 
     def retune(self, params: HoughParams) -> None:
         """Live parameters (``lanepilot param set``): the next edge map uses them."""
         self.params = params
 
     def __call__(self, edges: Edges) -> Lanes:
-        found = detect_lanes(edges.image(), self.params, edges.roi_top)
+        expected = (0.5 + self.centre_offset) * edges.width
+        found = detect_lanes(edges.image(), self.params, edges.roi_top, self.lane_model, expected)
+        centre = lane_fields(found.centre, "centre", edges.roi_top, edges.height)
         return Lanes(
             header=edges.header.derive(), width=edges.width, height=edges.height, roi_top=edges.roi_top,
             **lane_fields(found.left, "left", edges.roi_top, edges.height),
             **lane_fields(found.right, "right", edges.roi_top, edges.height),
             n_segments=min(found.n_segments, 65535), n_left=min(found.n_left, 65535),
             n_right=min(found.n_right, 65535), truth_center=edges.truth_center, truth_row=edges.truth_row,
+            model=self.model_index, **centre, n_centre=min(found.n_centre, 65535),
             segments=np.asarray(found.segments, dtype=np.int16).reshape(-1, 4))
