@@ -126,7 +126,7 @@ class Centreline:
 
     def bounds(self, margin: float) -> tuple[float, float, float, float]:
         """(x_min, y_min, x_max, y_max) of the tape with ``margin`` metres around it."""
-        reach = self.track.line_offset_m + self.track.tape_width_m + margin
+        reach = self.track.reach_m + margin
         return (float(self.x.min()) - reach, float(self.y.min()) - reach, float(self.x.max()) + reach,
                 float(self.y.max()) + reach)
 

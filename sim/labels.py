@@ -16,6 +16,9 @@ an ``ego_lanes.jsonl`` line in the tape frames' format:
 Left and right are the car's: the tape ``+line_offset_m`` (left of the centre line, in the direction of
 travel) is the left one, which a car heading along the lane sees left of its image centre.
 
+A centre-line track's frames get null pair labels (it has no side tapes) and their own single-line
+labels (``linelabels``).
+
 Pure: a world placed at a pose in, a dict out; nothing here renders, writes or drives.
 """
 
@@ -29,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from .camera import Pose, View
-from .texture import tape_state
+from .pieces import tape_state
 from .world import World
 
 ROW_FRACTIONS = (0.9, 0.75)
@@ -70,7 +73,11 @@ class Labeller:
         half = 0.5 * track.lane_width_m
         self.offsets = {"left": (track.line_offset_m, half, half + track.tape_width_m),
                         "right": (-track.line_offset_m, -half, -half - track.tape_width_m)}
-        self._present = {side: tape_state(track, world.line, side)[:, 0] > 0 for side in SIDES}
+        pair = track.lane_model == "pair"
+        self._present = {side: tape_state(track, world.line, side)[:, 0] > 0 if pair else
+                         np.zeros(world.line.n, dtype=bool) for side in SIDES}
+        """Which samples of each tape are laid: none on a centre-line track, which has no side tapes
+        (its line labels are ``linelabels``)."""
 
     def tapes_at(self, row: int) -> dict[str, TapeAtRow]:
         """Both tapes at one row of the working size, at the world's current pose and mount."""

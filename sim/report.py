@@ -26,8 +26,8 @@ from lanepilot.base.config import AppConfig
 
 from .loop import Outcome
 from .options import SimOptions
+from .pieces import tape_state
 from .record import FrameRecord, write_records
-from .texture import tape_state
 from .track import Track
 from .world import World
 
@@ -75,6 +75,8 @@ def summarize(track: Track, options: SimOptions, config: AppConfig, outcome: Out
         "sim_time_s": round(world.t_ms / 1000.0, 2),
         "wall_s": round(outcome.wall_s, 1),
         "departure_limit_cm": round(100 * world.departure_limit, 2),
+        "lane_model": track.lane_model,
+        "pipeline_lane_model": config.lanes.model,
         "lost_decisions": outcome.lost_decisions,
         "stale_stops": outcome.stale_stops,
         "keepalive_waits": outcome.keepalive_waits,
@@ -139,14 +141,24 @@ def _pyplot():  # type: ignore[no-untyped-def]
     return plt
 
 
+def _drawn_lines(world: World) -> list[tuple[np.ndarray, float]]:
+    """(present per sample, offset) of each line on the floor: the pair's tapes or the markings."""
+    track, line = world.track, world.line
+    if track.markings:
+        from .markings import marking_state
+
+        return [(marking_state(track, line, m)[:, 0] > 0, m.offset_m) for m in track.markings]
+    return [(tape_state(track, line, side)[:, 0] > 0, sign * track.line_offset_m)
+            for side, sign in (("left", 1.0), ("right", -1.0))]
+
+
 def plot_path(path: Path, world: World, records: list[FrameRecord]) -> None:
     """The track from above (tape lines, gaps left out) and the car's path coloured by its offset."""
     plt = _pyplot()
     track, line = world.track, world.line
     fig, ax = plt.subplots(figsize=(9, 7))
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        present = tape_state(track, line, side)[:, 0] > 0
-        xy = line.offset_xy(sign * track.line_offset_m)
+    for present, offset in _drawn_lines(world):
+        xy = line.offset_xy(offset)
         xs = np.where(present, xy[:, 0], np.nan)
         ys = np.where(present, xy[:, 1], np.nan)
         if line.closed:

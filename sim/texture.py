@@ -16,137 +16,28 @@ image reads like a map with north up.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from .centreline import Centreline
 from .floors import floor_tile
+from .markings import marking_pieces
 from .noise import value_noise, white_noise
-from .track import Faint, Gap, Light, Track
+from .pieces import Piece, light_pieces, tape_pieces
+from .track import Track
 from .worldspec import WorldSpec
 
 RES_M = 0.004
 TILE = 512
 MARGIN_M = 5.0
 """Floor rendered around the tape: more than the camera's far limit (render.FAR_M) from the line."""
-PIECE_SAMPLES = 150
-"""Tape and light polygons are cut into pieces of this many centre-line samples (1.5 m): simple
-polygons, and a tile only draws the pieces that touch it."""
 _SHIFT = 3
 _LIGHT_SCALE = 8
 """Light patches are drawn and blurred at 1/8 of the texture's resolution, then scaled up."""
 MIP_LEVELS = 3
 WORLD_SEED_STRIDE = 1000003
 """A world's seed shifts every floor seed by this much (seed 0: the track's own floor)."""
-
-
-@dataclass(frozen=True)
-class Piece:
-    """One polygon in world coordinates with what to draw: tape ``alpha`` (0..1) and ``wear``, or a
-    light patch's ``gain`` and ``softness``."""
-
-    points: np.ndarray
-    bbox: tuple[float, float, float, float]
-    alpha: float = 1.0
-    wear: float = 0.0
-    gain: float = 1.0
-    softness_m: float = 0.0
-    group: int = 0
-    """Light pieces of one hazard share a group: drawn together, so their overlaps do not add up."""
-    side: str = ""
-    """Tape pieces: "left" or "right" (a world may colour them differently)."""
-
-
-def _band_polygon(line: Centreline, idx: np.ndarray, inner: float, outer: float) -> np.ndarray:
-    a = line.offset_xy(inner, idx)
-    b = line.offset_xy(outer, idx)
-    return np.concatenate([a, b[::-1]])
-
-
-def _bbox(points: np.ndarray) -> tuple[float, float, float, float]:
-    return (float(points[:, 0].min()), float(points[:, 1].min()), float(points[:, 0].max()),
-            float(points[:, 1].max()))
-
-
-def _runs(values: np.ndarray) -> list[tuple[int, int]]:
-    """[start, stop) index ranges over which the rows of ``values`` stay equal."""
-    change = np.any(values[1:] != values[:-1], axis=1)
-    edges = np.concatenate([[0], np.nonzero(change)[0] + 1, [len(values)]])
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
-
-
-def _chunks(start: int, stop: int, n: int, closed: bool) -> list[np.ndarray]:
-    """Index arrays of at most PIECE_SAMPLES + 1 samples covering [start, stop), overlapping by one.
-
-    The overlap puts each join inside a polygon, so anti-aliased edges never leave a seam. On a loop
-    a run ending at the last sample continues through sample 0.
-    """
-    out = []
-    for a in range(start, stop, PIECE_SAMPLES):
-        b = min(a + PIECE_SAMPLES, stop) + 1
-        idx = np.arange(a, b)
-        idx = np.mod(idx, n) if closed else idx[idx < n]
-        if len(idx) >= 2:
-            out.append(idx)
-    return out
-
-
-def tape_state(track: Track, line: Centreline, side: str) -> np.ndarray:
-    """Per centre-line sample of one side: (present, alpha, wear), from the gap and faint hazards."""
-    s = np.asarray(line.s)
-    present = np.ones(line.n, dtype=np.float64)
-    alpha = np.ones(line.n, dtype=np.float64)
-    wear = np.zeros(line.n, dtype=np.float64)
-    for hazard in track.hazards:
-        if not isinstance(hazard, Gap | Faint) or hazard.side not in (side, "both"):
-            continue
-        inside = (s >= hazard.start_m) & (s <= hazard.end_m)
-        if isinstance(hazard, Gap):
-            present[inside] = 0.0
-        else:
-            alpha[inside] = hazard.contrast
-            wear[inside] = hazard.wear
-    return np.column_stack([present, alpha, wear])
-
-
-def tape_pieces(track: Track, line: Centreline) -> list[Piece]:
-    """Both tape lines as polygons, split where gaps and faint stretches begin and end."""
-    pieces = []
-    half = 0.5 * track.lane_width_m
-    for side, sign in (("left", 1.0), ("right", -1.0)):
-        state = tape_state(track, line, side)
-        for start, stop in _runs(state):
-            present, alpha, wear = state[start]
-            if not present or alpha <= 0:
-                continue
-            for idx in _chunks(start, stop, line.n, line.closed):
-                poly = _band_polygon(line, idx, sign * half, sign * (half + track.tape_width_m))
-                pieces.append(Piece(poly, _bbox(poly), alpha=float(alpha), wear=float(wear), side=side))
-    return pieces
-
-
-def light_pieces(track: Track, line: Centreline) -> list[Piece]:
-    """The light hazards as polygons on the floor (stripes cut into bands along the track)."""
-    pieces = []
-    s = np.asarray(line.s)
-    for group, hazard in enumerate(track.hazards):
-        if not isinstance(hazard, Light):
-            continue
-        inside = (s >= hazard.start_m) & (s <= hazard.end_m)
-        if hazard.stripe_m > 0:
-            phase = np.mod(s - hazard.start_m, hazard.stripe_m) < 0.5 * hazard.stripe_m
-            inside &= phase
-        mask = inside.astype(np.int8)[:, None]
-        for start, stop in _runs(mask):
-            if not mask[start, 0]:
-                continue
-            for idx in _chunks(start, stop, line.n, line.closed):
-                poly = _band_polygon(line, idx, hazard.offset_m - 0.5 * hazard.width_m,
-                                     hazard.offset_m + 0.5 * hazard.width_m)
-                pieces.append(Piece(poly, _bbox(poly), gain=hazard.gain, softness_m=hazard.softness_m, group=group))
-    return pieces
 
 
 class FloorTexture:
@@ -164,8 +55,9 @@ class FloorTexture:
         cols = math.ceil((x1 - x0) / RES_M / TILE) * TILE
         rows = math.ceil((y1 - y0) / RES_M / TILE) * TILE
         self.x0, self.y1 = x0, y0 + rows * RES_M
-        self.channels = 1 if self.world.grey else 3
-        """The studio world's floor is stored grey (a third of the memory and the warping), others BGR."""
+        self.channels = 1 if self.world.grey and not any(m.colour for m in track.markings) else 3
+        """The studio world's floor is stored grey (a third of the memory and the warping), others BGR
+        (and the studio's too under a centre-line track's coloured paint)."""
         self.image = np.zeros((rows, cols, 3) if self.channels == 3 else (rows, cols), dtype=np.uint8)
         self.mips = [] if self.channels == 1 else [np.zeros((rows >> k, cols >> k, 3), dtype=np.uint8)
                                                    for k in range(1, MIP_LEVELS)]
@@ -173,7 +65,7 @@ class FloorTexture:
         camera pixel spans several texels and sampling the full texture would alias its fine lines (tile
         grout, seams) into dots. The studio floor keeps its single level, as it always had."""
         self._done = np.zeros((rows // TILE, cols // TILE), dtype=bool)
-        self._tape = tape_pieces(track, line)
+        self._tape = marking_pieces(track, line) if track.markings else tape_pieces(track, line)
         self._light = light_pieces(track, line)
         self.tiles_rendered = 0
 
@@ -283,7 +175,8 @@ class FloorTexture:
         """Tape pieces by the colour their side has in this world (one group when both sides match)."""
         groups: dict[tuple[float, float, float] | None, list[Piece]] = {}
         for piece in self._tape:
-            groups.setdefault(self.world.tape.side_colour(piece.side), []).append(piece)
+            colour = piece.colour if piece.colour is not None else self.world.tape.side_colour(piece.side)
+            groups.setdefault(colour, []).append(piece)
         return groups
 
     def _tape_value(self, colour: tuple[float, float, float] | None, grey: float, u0: int, v0: int,

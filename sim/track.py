@@ -109,6 +109,38 @@ Hazard = Gap | Faint | Bump | Light | Glare | Exposure
 HAZARD_TYPES: dict[str, type] = {"gap": Gap, "faint": Faint, "bump": Bump, "light": Light, "glare": Glare,
                                  "exposure": Exposure}
 
+LANE_MODELS = ("pair", "centre", "centre+edge")
+"""What the detector must find: two side lines (today's), one centre line, or a centre and an edge line."""
+MARKING_ROLES = ("centre", "edge", "line")
+"""A marking's job: the line a ``centre`` car follows, the edge a ``centre+edge`` car keeps its lane by,
+or just paint (the far lane's edge): labelled only for the first two."""
+
+
+@dataclass(frozen=True)
+class Marking:
+    """One painted or taped line along the track, ``offset_m`` left of the path the car should drive.
+
+    Only tracks with a lane model other than ``pair`` carry markings (a pair track's two tapes are its
+    ``lane_width_m`` and ``tape_width_m``, drawn as they always were). ``dash_m`` 0 is a solid line;
+    otherwise dashes ``dash_m`` long with ``gap_m`` between them, the first starting ``phase_m`` along
+    the lap. ``colour`` BGR, or None for the world's tape colour; ``wear`` rubs off that share in patches.
+    """
+
+    role: str
+    offset_m: float = 0.0
+    width_m: float = 0.05
+    colour: tuple[float, float, float] | None = None
+    dash_m: float = 0.0
+    gap_m: float = 0.0
+    phase_m: float = 0.0
+    wear: float = 0.0
+
+    @property
+    def side(self) -> str:
+        """Which gap and faint hazards reach it: "left"/"right" of the path, "centre" (only "both")."""
+        return "left" if self.offset_m > 0 else "right" if self.offset_m < 0 else "centre"
+
+
 @dataclass(frozen=True)
 class Look:
     """How the floor and tape look: brightness (0..255) and texture contrast (grey levels)."""
@@ -138,6 +170,13 @@ class Track:
     source: str = ""
     world: str | None = None
     """The world this track is drawn in by default (``worldfile``), or None for the run's."""
+    lane_model: str = "pair"
+    """The lane model the detector needs for this track (``LANE_MODELS``); ``lanepilot sim`` sets the
+    pipeline's ``lanes.model`` to it unless the user sets that key."""
+    markings: tuple[Marking, ...] = ()
+    """The lines painted on a non-pair track (none: the pair's two tapes)."""
+    departure_m: float = 0.0
+    """Non-pair tracks: a departure is the car's centre this far off the path it should drive."""
 
     @property
     def lap_length_m(self) -> float:
@@ -152,6 +191,17 @@ class Track:
     def line_offset_m(self) -> float:
         """Distance from the centre line to the middle of either tape line."""
         return 0.5 * self.lane_width_m + 0.5 * self.tape_width_m
+
+    def marking(self, role: str) -> Marking | None:
+        """The first marking with this role (the line labels and truths are taken from)."""
+        return next((m for m in self.markings if m.role == role), None)
+
+    @property
+    def reach_m(self) -> float:
+        """How far from the centre line paint lies (the texture's extent)."""
+        if not self.markings:
+            return self.line_offset_m + self.tape_width_m
+        return max(abs(m.offset_m) + m.width_m for m in self.markings)
 
     def conditions(self) -> list[str]:
         """What the track exercises, for listings and the summary."""
@@ -171,5 +221,11 @@ class Track:
             found.append("gaps one side")
         if "both" in gap_sides:
             found.append("gaps both sides")
+        if self.lane_model != "pair":
+            found.append(f"{self.lane_model} line")
+        if any(m.dash_m > 0 for m in self.markings):
+            found.append("dashed line")
+        if any(m.wear > 0 for m in self.markings):
+            found.append("worn line")
         return found
 

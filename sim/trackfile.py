@@ -2,7 +2,8 @@
 
 Apart from the track types (``track``) because this is the user-facing side: every key is checked and
 errors name the file and the key, as the config loader's do, so a typo in a user's track reads as a
-sentence rather than a traceback. The ten built-in tracks are in ``sim/tracks``; a user's file is
+sentence rather than a traceback. A centre-line track's ``lane_model`` and ``[[markings]]`` are
+read by ``markingfile``. The built-in tracks are in ``sim/tracks``; a user's file is
 loaded by path. Lengths are metres, angles degrees; ``from``, ``to`` and ``at`` are distances along
 the centre line of one lap, from the start.
 
@@ -41,6 +42,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .markingfile import KEYS as LANE_KEYS
+from .markingfile import parse_lane
 from .track import HAZARD_TYPES, Exposure, Faint, Hazard, Light, Look, Segment, Track
 from .worldfile import WorldError
 from .worldfile import load as load_world
@@ -72,7 +75,7 @@ REQUIRED_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 _TOP_KEYS = {"name", "title", "description", "closed", "laps", "lane_width_m", "tape_width_m", "seed", "start",
-             "segments", "floor", "tape", "hazards", "world"}
+             "segments", "floor", "tape", "hazards", "world", *LANE_KEYS}
 
 
 def _number(where: str, value: Any, *, positive: bool = False, minimum: float | None = None) -> float:
@@ -185,6 +188,10 @@ def parse_track(data: dict[str, Any], origin: str, default_name: str = "track") 
             load_world(data["world"])
         except WorldError as error:
             raise TrackError(f"{origin}: world = {data['world']!r}: {error}") from None
+    try:
+        lane = parse_lane(data, origin)
+    except ValueError as error:
+        raise TrackError(str(error)) from None
     track = Track(
         name=name, title=data.get("title", name), description=data.get("description", ""), closed=closed,
         laps=laps,
@@ -194,6 +201,7 @@ def parse_track(data: dict[str, Any], origin: str, default_name: str = "track") 
         start_y=_number(f"{origin}: start y", start.get("y", 0.0)),
         start_heading_deg=_number(f"{origin}: start heading_deg", start.get("heading_deg", 0.0)),
         segments=segments, hazards=hazards, look=Look(**look_kwargs), source=origin, world=data.get("world"),
+        **lane,
     )
     if closed:
         _check_closes(track, origin)
@@ -235,9 +243,11 @@ def builtin_track_files() -> list[Path]:
     return sorted([*TRACKS_DIR.glob("*.toml"), *TRACKS_DIR.glob("*.json")])
 
 
-def builtin_tracks() -> list[Track]:
-    """The ten built-in tracks, in order."""
-    return [read_track_file(p) for p in builtin_track_files()]
+def builtin_tracks(lane_model: str | None = "pair") -> list[Track]:
+    """The built-in tracks of one lane model, in order (by default the ten pair tracks, which the
+    benchmark, the gain sweep and the data sets drive); None: every built-in track."""
+    tracks = [read_track_file(p) for p in builtin_track_files()]
+    return [t for t in tracks if lane_model is None or t.lane_model == lane_model]
 
 
 def load_track(spec: str) -> Track:
