@@ -76,6 +76,9 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
     with ``record``, every topic of the run to that MCAP file (a replay reference from the simulator);
     ``on_render`` sees every frame as it is rendered (the label exporter)."""
     track = with_laps(track, options.laps)
+    if base.lanes.model != track.lane_model:
+        log.warning("%s is painted for lane model %r, the pipeline runs %r: expect departures", track.name,
+                    track.lane_model, base.lanes.model)
     lib = host_library()
     link = run_dir(base.vehicle) / f"sim-uart-{os.getpid()}"
     config = pipeline_config(base, options, link, router)

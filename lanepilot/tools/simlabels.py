@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from lanepilot.base.config import ConfigError
+from lanepilot.base.schema.lanes import LANE_MODELS
 
 from .simcatalog import camera_names, camera_profile, named_profile, source_name, split_of, world_names, world_params
 
@@ -96,6 +97,7 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
     from lanepilot.sim.world import World
 
     from .labelwriter import SetInfo, SetWriter
+    from .linewriter import LineLabelWriter
 
     rows = rows or rows_in_roi(camera_profile(spec.camera))
     info = SetInfo(name=source_name(spec.world, spec.camera), profile=camera_profile(spec.camera),
@@ -108,6 +110,7 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
     rng = pose_rng(spec)
     worlds: dict[str, World] = {}
     visible = 0
+    lines = LineLabelWriter(out / spec.folder) if any(t.markings for t in tracks) else None
     with SetWriter(out / spec.folder, info) as writer:
         base = 0.0
         for j in range(spec.frames):
@@ -120,9 +123,13 @@ def write_set(out: Path, spec: SetSpec, tracks: list[Any], lateral_m: float, hea
             heading = float(rng.uniform(-heading_deg, heading_deg))
             pose = place(world, s, lateral, heading)
             record = writer.add(world.render(j), world, f"{j:05d}-{track.name}", {"track": track.name, "pose": pose})
+            if lines is not None:
+                visible += sum(len(p) for p in lines.add(world, record["image"]).values())
             visible += sum(1 for r in record["rows"].values() for side in ("left", "right")
                            if r[f"x_{side}"] is not None and not r[f"{side}_extrapolated"])
             progress(f"{spec.world} / {spec.camera} / seed {spec.seed}")
+        if lines is not None:
+            lines.close()
         counts = {"folder": spec.folder, "frames": writer.frames, "bytes": writer.bytes, "scorable_points": visible}
     return counts
 
@@ -212,7 +219,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cameras", help="comma-separated camera models (default: every camera model)")
     p.add_argument("--seeds", default=",".join(str(s) for s in DEFAULT_SEEDS),
                    help="comma-separated seeds; even seeds tune, odd seeds report (default 0,1,2,3)")
-    p.add_argument("--tracks", help="comma-separated built-in tracks (default: every built-in track)")
+    p.add_argument("--tracks", help="comma-separated built-in tracks (default: every built-in track of the lane model)")
+    p.add_argument("--lane-model", default="pair", choices=LANE_MODELS,
+                   help="the tracks' lane model (default pair, the ten; centre or centre+edge: the centre-line "
+                        "tracks, whose sets also get centre_line.json and for centre+edge edge_line.json)")
     p.add_argument("--lateral", type=float, default=LATERAL_M, metavar="M", help="offsets within +-M (0.08)")
     p.add_argument("--heading", type=float, default=HEADING_DEG, metavar="DEG", help="headings within +-DEG (10)")
     p.add_argument("--rows", default="auto", metavar="FRACTIONS",
@@ -248,7 +258,7 @@ def cmd_simlabels(args: argparse.Namespace) -> int:
     if args.frames < 1:
         raise ConfigError("--frames must be >= 1")
     rows = None if args.rows == "auto" else _rows(args.rows)
-    available = {t.name: t for t in builtin_tracks()}
+    available = {t.name: t for t in builtin_tracks(args.lane_model)}
     tracks = [available[n] for n in _names(args.tracks, list(available), "track")]
     specs = plan(args.frames, worlds, cameras, seeds)
     log.info("%d sets (%d worlds x %d camera models x %d seeds), %d frames each, over %d tracks -> %s", len(specs),

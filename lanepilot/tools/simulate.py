@@ -54,9 +54,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "--full drives every lap of the track (the oval's 5, 214 m).")
     what = p.add_argument_group("what to drive")
     what.add_argument("--track", default=DEFAULT_TRACK, metavar="NAME|FILE",
-                      help=f"a built-in track or a .toml/.json track file (default {DEFAULT_TRACK}; --list)")
+                      help=f"a built-in track or a .toml/.json track file (default {DEFAULT_TRACK}; --list); the "
+                           "pipeline's lanes.model is the track's unless --set or --config gives one")
     what.add_argument("--all", action="store_true",
-                      help="every built-in track in full (their own laps; with --laps N, N of each loop), then a table")
+                      help="every built-in track of one lane model (pair, the ten, unless --set lanes.model=...) "
+                           "in full (their own laps; with --laps N, N of each loop), then a table")
     what.add_argument("--list", action="store_true", help="list the built-in tracks and exit")
     what.add_argument("--world", metavar="NAME|FILE",
                       help="the world the track is drawn in: a built-in world or a .toml world file (default: the "
@@ -123,6 +125,15 @@ def _base_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return load_config(args.config, preset=args.preset, camera=args.camera or _model_profile(args), overrides=flags)
 
 
+def track_config(args: argparse.Namespace, lane_model: str, track_name: str):  # type: ignore[no-untyped-def]
+    """The pipeline's base config for a track painted for ``lane_model``: the user's, with
+    ``--set lanes.model=<the track's>`` added unless they chose a model (``simlanes``)."""
+    from .simlanes import with_track_lane_model
+
+    return _base_config(argparse.Namespace(**{**vars(args), "set": with_track_lane_model(args, lane_model,
+                                                                                         track_name)}))
+
+
 def _model_profile(args: argparse.Namespace) -> str | None:
     """The detector profile the simulated camera model names, unless the preset is the paper's own pipeline."""
     from lanepilot.sim import camerafile
@@ -167,6 +178,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from lanepilot.sim import camerafile, worldfile
     from lanepilot.sim.trackfile import TrackError, builtin_tracks, load_track
 
+    from .simlanes import all_lane_model
+
     try:
         if args.list_cameras:
             for name in camerafile.names():
@@ -188,14 +201,16 @@ def cmd_sim(args: argparse.Namespace) -> int:
         raise ConfigError(str(error)) from None
     try:
         if args.list:
-            for track in builtin_tracks():
-                log.info("%-14s %6.0f m  %s: %s", track.name, track.length_m, track.title,
+            for track in builtin_tracks(None):
+                log.info("%-14s %-11s %6.0f m  %s: %s", track.name, track.lane_model, track.length_m, track.title,
                          ", ".join(track.conditions()))
             return 0
-        tracks = builtin_tracks() if args.all else [load_track(args.track)]
+        tracks = builtin_tracks(all_lane_model(args)) if args.all else [load_track(args.track)]
     except TrackError as error:
         raise ConfigError(str(error)) from None
-    base = _base_config(args)
+    if not tracks:
+        raise ConfigError(f"--all: no built-in track is painted for lane model {all_lane_model(args)!r}")
+    base = track_config(args, tracks[0].lane_model, "all" if args.all else tracks[0].name)
     options = _options(args)
     if options.pid is not None and base.serial.protocol != "framed":
         raise ConfigError("--pid sets the gains with the firmware's config frames, which need the framed protocol")
@@ -217,10 +232,13 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from lanepilot.launch.simrun import run_track
     from lanepilot.sim.report import summary_text
     from lanepilot.tools.labelwriter import DriveExporter
+    from lanepilot.tools.linewriter import DriveLineExporter
 
-    exporter = None
+    exporter: DriveExporter | DriveLineExporter | None = None
     if args.export_labels:
         exporter = DriveExporter(args.export_labels, args.every, {"fps": args.fps, "clock": args.clock})
+        if tracks[0].markings:
+            exporter = DriveLineExporter(exporter)
     try:
         result = run_track(tracks[0], options, base, out, router=args.router, record=args.record,
                            record_exclude=args.record_exclude, on_render=exporter)
