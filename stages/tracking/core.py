@@ -57,7 +57,7 @@ from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
 from ..hough.curves import Curve
 from ..lanes import Line, rho_theta_through
 
-__all__ = ["LaneTrack", "LaneTracker", "SideStatus", "TrackOutput", "TrackingParams"]
+__all__ = ["LaneTrack", "LaneTracker", "PositionFilter", "SideStatus", "TrackOutput", "TrackingParams"]
 
 log = logging.getLogger(__name__)
 
@@ -68,13 +68,22 @@ _JACOBIAN_STEP_PX = 0.5
 _THETA_MARGIN = 1e-3
 
 
-def _line_of(rho: float, theta: float) -> Line:
-    """The Line of a filter state, with theta folded into [0, pi) and kept off the vertical."""
+def _line_of(rho: float, theta: float, pivot_y: float | None = None) -> Line:
+    """The Line of a filter state, with theta folded into [0, pi) and kept off the vertical.
+
+    Kept off the vertical, the line turns about the origin, so its x moves by about y * 1e-3 px;
+    with ``pivot_y`` (a centre line, which is vertical when straight under the camera) it turns
+    about that row instead, keeping its x there.
+    """
     if theta >= math.pi:
         rho, theta = -rho, theta - math.pi
     elif theta < 0.0:
         rho, theta = -rho, theta + math.pi
-    return Line.from_rho_theta(rho, min(max(theta, _THETA_MARGIN), math.pi - _THETA_MARGIN))
+    kept = min(max(theta, _THETA_MARGIN), math.pi - _THETA_MARGIN)
+    if pivot_y is not None and kept != theta:
+        x = (rho - pivot_y * math.sin(theta)) / math.cos(theta)
+        rho = x * math.cos(kept) + pivot_y * math.sin(kept)
+    return Line.from_rho_theta(rho, kept)
 
 
 class SideStatus(StrEnum):
@@ -108,6 +117,13 @@ class TrackOutput:
     lane_width: float | None
     stop: bool
     no_lane_frames: int
+    model: str = "pair"
+    """The lane model tracked (``[lanes] model``); the fields below are the one-line models'."""
+    centre: Line | None = None
+    centre_status: SideStatus = SideStatus.LOST
+    centre_offset: float | None = None
+    """px right of the image centre the ``centre`` model keeps its line (the positions are the line's
+    x less this); None for the other models."""
 
 
 def _cv_transition() -> np.ndarray:
@@ -120,9 +136,13 @@ def _cv_transition() -> np.ndarray:
 class LaneTrack:
     """One lane's (rho, theta) Kalman filter and its measured / predicted / rejected / lost life cycle."""
 
-    def __init__(self, params: TrackingParams, width: int, roi_top: int, bottom: int) -> None:
+    def __init__(self, params: TrackingParams, width: int, roi_top: int, bottom: int,
+                 pivot_vertical: bool = False) -> None:
+        """``pivot_vertical``: a (near) vertical line keeps its x at the ROI's top row, where the
+        position is measured (``_line_of``)."""
         self._p = params
         self._rows = (float(roi_top), float(bottom))
+        self._pivot = float(roi_top) if pivot_vertical else None
         self._x_range = (-float(width), 2.0 * width)
         scale = width / REFERENCE_WIDTH
         self._meas_var = (params.measurement_std_px * scale) ** 2
@@ -153,7 +173,7 @@ class LaneTrack:
 
     def _pixel_cov(self, rho_theta: np.ndarray, variance: float) -> np.ndarray:
         """A (rho, theta) covariance for independent pixel errors of ``variance`` at the two rows."""
-        x_top, x_bottom = self._rows_x(_line_of(float(rho_theta[0]), float(rho_theta[1])))
+        x_top, x_bottom = self._rows_x(_line_of(float(rho_theta[0]), float(rho_theta[1]), self._pivot))
         h = _JACOBIAN_STEP_PX
         d_top = self._aligned(self._rho_theta(x_top + h, x_bottom), rho_theta) - self._aligned(
             self._rho_theta(x_top - h, x_bottom), rho_theta
@@ -175,7 +195,7 @@ class LaneTrack:
 
     def _state_line(self) -> Line | None:
         """The filter's line, or None once it has left the frame by more than a frame's width."""
-        line = _line_of(float(self._kf.x[0, 0]), float(self._kf.x[1, 0]))
+        line = _line_of(float(self._kf.x[0, 0]), float(self._kf.x[1, 0]), self._pivot)
         low, high = self._x_range
         if not all(low <= x <= high for x in self._rows_x(line)):
             return None
@@ -292,7 +312,7 @@ class LaneTrack:
         return status
 
 
-class _PositionFilter:
+class PositionFilter:
     """Constant-velocity Kalman filter on the position; reports the posterior (see ``LaneTracker``)."""
 
     def __init__(self, params: TrackingParams, scale: float) -> None:
@@ -356,7 +376,7 @@ class LaneTracker:
         self.left = LaneTrack(params, width, roi_top, height - 1)
         self.right = LaneTrack(params, width, roi_top, height - 1)
         self._paa: collections.deque[float] = collections.deque(maxlen=params.paa_window)
-        self._kalman = _PositionFilter(params, scale)
+        self._kalman = PositionFilter(params, scale)
         self.lane_width: float | None = None
         self._no_lane = 0
         self._both = 0

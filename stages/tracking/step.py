@@ -5,9 +5,11 @@ from __future__ import annotations
 from dataclasses import fields
 
 from lanepilot.base.messages import SIDE_STATUSES, SMOOTHINGS, Lanes, Steering
+from lanepilot.base.schema.lanes import LANE_MODELS
 from lanepilot.base.schema.tracking import TrackingParams
 from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.lanes import Line
+from lanepilot.stages.tracking.centre import CentreTracker, make_tracker
 from lanepilot.stages.tracking.core import LaneTracker
 
 
@@ -31,13 +33,18 @@ LIVE_TRACKING_KEYS = frozenset({"smoothing", "stop_after_frames", "resume_after_
 
 
 class TrackingStep:
-    """Holds the tracker; a new one starts whenever the frame geometry changes."""
+    """Holds the tracker; a new one starts whenever the frame geometry or the lane model changes.
 
-    def __init__(self, params: TrackingParams) -> None:
+    The lane model tracked is the one hough says it looked for (the Lanes message's ``model``), so
+    the two stages never disagree; ``centre_offset`` is the ``[lanes]`` section's (of the width).
+    """
+
+    def __init__(self, params: TrackingParams, centre_offset: float = 0.0) -> None:
         self.params = params
+        self.centre_offset = centre_offset
         self.stops = 0
-        self._tracker: LaneTracker | None = None
-        self._geometry: tuple[int, int, int] | None = None
+        self._tracker: LaneTracker | CentreTracker | None = None
+        self._geometry: tuple[int, int, int, int] | None = None
 
     def retune(self, params: TrackingParams) -> None:
         """Live parameters (``lanepilot param set``). Smoothing and the stop/resume counts apply to the
@@ -55,11 +62,15 @@ class TrackingStep:
         return {"stops": self.stops}
 
     def __call__(self, lanes: Lanes) -> Steering:
-        geometry = (lanes.width, lanes.height, lanes.roi_top)
+        geometry = (lanes.width, lanes.height, lanes.roi_top, lanes.model)
         if self._tracker is None or geometry != self._geometry:
             self._geometry = geometry
-            self._tracker = LaneTracker(self.params, *geometry)
-        out = self._tracker.update(_line(lanes, "left"), _line(lanes, "right"))
+            self._tracker = make_tracker(LANE_MODELS[lanes.model], self.params, lanes.width, lanes.height,
+                                         lanes.roi_top, self.centre_offset)
+        if isinstance(self._tracker, CentreTracker):
+            out = self._tracker.update(_line(lanes, "centre"))
+        else:
+            out = self._tracker.update(_line(lanes, "left"), _line(lanes, "right"))
         self.stops += int(out.stop)
         return Steering(
             header=lanes.header.derive(), width=lanes.width, height=lanes.height, roi_top=lanes.roi_top,
@@ -71,4 +82,7 @@ class TrackingStep:
             lane_width=out.lane_width, position_raw=out.position_raw, position_paa=out.position_paa,
             position_kalman=out.position_kalman, smoothing=SMOOTHINGS.index(self.params.smoothing),
             position=None if out.stop else out.position, stop=out.stop,
-            truth_center=lanes.truth_center, truth_row=lanes.truth_row)
+            truth_center=lanes.truth_center, truth_row=lanes.truth_row, model=lanes.model,
+            centre_slope=out.centre.slope if out.centre else None,
+            centre_intercept=out.centre.intercept if out.centre else None,
+            centre_status=_status(out.centre_status), centre_offset=out.centre_offset)
