@@ -54,6 +54,10 @@ class FrameRecord:
     tracked_right: list[float] | None = None
     left_status: str | None = None
     right_status: str | None = None
+    detected_centre: list[float] | None = None
+    tracked_centre: list[float] | None = None
+    centre_status: str | None = None
+    """The centre line of a centre-line lane model (issue 17): found, tracked, its status."""
     position_raw: float | None = None
     position_paa: float | None = None
     position_kalman: float | None = None
@@ -77,11 +81,14 @@ class FrameRecord:
             self.detected_left = _line(lanes.left_slope, lanes.left_intercept)
             self.detected_right = _line(lanes.right_slope, lanes.right_intercept)
             self.n_left, self.n_right = lanes.n_left, lanes.n_right
+            self.detected_centre = _line(lanes.centre_slope, lanes.centre_intercept)
         if steering is not None:
             self.tracked_left = _line(steering.left_slope, steering.left_intercept)
             self.tracked_right = _line(steering.right_slope, steering.right_intercept)
             self.left_status = SIDE_STATUSES[steering.left_status]
             self.right_status = SIDE_STATUSES[steering.right_status]
+            self.tracked_centre = _line(steering.centre_slope, steering.centre_intercept)
+            self.centre_status = SIDE_STATUSES[steering.centre_status]
             self.position_raw = steering.position_raw
             self.position_paa = steering.position_paa
             self.position_kalman = steering.position_kalman

@@ -111,9 +111,9 @@ def annotate(image: np.ndarray, record: FrameRecord, *, roi_top: int, work_width
     bottom = height - 1
     y = roi_top
     cv2.line(cam, (0, y), (work_width - 1, y), GREY, 1)
-    for line in (record.detected_left, record.detected_right):
+    for line in (record.detected_left, record.detected_right, record.detected_centre):
         _draw_line(cam, line, roi_top, bottom, RED, 2)
-    for line in (record.tracked_left, record.tracked_right):
+    for line in (record.tracked_left, record.tracked_right, record.tracked_centre):
         _draw_line(cam, line, roi_top - 5, bottom, GREEN, 1)
     sx = int(round(setpoint))
     cv2.line(cam, (sx, y - 8), (sx, y + 8), WHITE, 1)

@@ -8,7 +8,8 @@ measurements on both: the floor's colour (median HSV between the tapes at the bo
 its fine texture (the spread of grey levels around a 1.5 px blur there), the tape's colour and width
 (at the labelled or true tape centres, rows 0.9 H and 0.75 H), and the share of saturated pixels below the horizon
 (specular highlights). The simulated frames are shot through a camera model of ``sim/cameras``
-(``--camera``, default ``wide-low``, the DeepPiCar's lens and height) when the simulator has them.
+(``--camera``, default ``wide-low``, the DeepPiCar's lens and height) when the simulator has them,
+on the s-bends track, or on a built-in track of the world's own name (the Duckietown road).
 """
 
 from __future__ import annotations
@@ -163,8 +164,10 @@ class Shooter:
         if self.camera_model is not None:
             params = WorldParams(world=world_name, world_seed=seed, world_from_track=False,
                                  mount=self.camera_model.mount)
-        track = load_track(TRACK)
-        track = dataclasses.replace(track, lane_width_m=lane_width_m - track.tape_width_m)
+        self.track_name = own_track(world_name) or TRACK
+        track = load_track(self.track_name)
+        if self.track_name == TRACK:
+            track = dataclasses.replace(track, lane_width_m=lane_width_m - track.tape_width_m)
         self.world = World(track, params, None)
         self.lens = self.camera_model.lens() if self.camera_model is not None else None
 
@@ -210,6 +213,17 @@ class Shooter:
         for step in range(12):
             out, state = sensor.process(image, state, k, 0.1 * step)
         return out
+
+
+def own_track(world_name: str) -> str | None:
+    """A built-in track named as the world (the Duckietown road): the world is shot on its own road,
+    whose lines are its pair's offsets (the centre and edge line of a 21 cm lane), not on s-bends."""
+    from lanepilot.sim.trackfile import TrackError, load_track
+
+    try:
+        return load_track(world_name).name
+    except TrackError:
+        return None
 
 
 def _camera_model(name: str) -> Any:
@@ -269,7 +283,7 @@ def shoot(world_name: str, data: Path, out: Path, camera: str, seed: int | None,
     for k, pose in enumerate(POSES):
         image, tapes = shooter.frame(k, *pose)
         measure(image, sim_stats, tapes)
-        sim.append(_caption(image, f"sim: {world_name}, {camera}, {TRACK} at {pose[0]:g} m"))
+        sim.append(_caption(image, f"sim: {world_name}, {camera}, {shooter.track_name} at {pose[0]:g} m"))
     out.mkdir(parents=True, exist_ok=True)
     picture = np.vstack([_strip(real), _strip(sim)])
     cv2.imwrite(str(out / f"{world_name}.png"), picture)
