@@ -38,7 +38,7 @@ def write_samples(run: SoakRun, out: Path) -> Path:
 
 def _reading_json(reading: Any, start: float) -> dict[str, Any]:
     return {"t_s": round(reading.t_s - start, 2), "footprint_kb": reading.footprint_kb, "shm_files": reading.shm_files,
-            "shm_kb": reading.shm_kb,
+            "shm_kb": reading.shm_kb, "machine_busy_s": reading.machine_busy_s,
             "processes": {role: {"pid": p.pid, "rss_kb": p.rss_kb, "threads": p.threads, "fds": p.fds,
                                  "cpu_s": round(p.cpu_s, 3)} for role, p in reading.processes.items()}}
 
@@ -51,13 +51,17 @@ def markdown(verdict: Verdict) -> list[str]:
              "| check | target | measured | |", "|---|---|---|---|"]
     lines += [f"| {c.name} | {c.target} | {c.measured} | {'ok' if c.ok else 'FAIL'} |" for c in verdict.checks]
     lines += ["", f"Frames decided {s['frames_decided']}, dropped {s['frames_dropped']}; latency (p50, p99 ms) "
-              f"first window {_pair(s['latency_first_window_ms'])}, last {_pair(s['latency_last_window_ms'])}; "
+              f"first window {_pair(s['latency_first_window_ms'])}, last {_pair(s['latency_last_window_ms'])} "
+              f"(other work on the machine {_work(s.get('other_work_pct'))}); "
               f"{s['wire_values']} commands on the wire, {s['unsafe_events']} unsafe events, "
               f"{s['board_resets']} board resets, {s['bytes_while_booting']} bytes sent while the board booted."]
-    lines += ["", "## Over time", "", "| from (s) | frames | dropped | p50 (ms) | p99 (ms) | CPU per frame (ms) |",
-              "|---|---|---|---|---|---|"]
+    lines += ["", "## Over time", "",
+              "| from (s) | frames | dropped | p50 (ms) | p99 (ms) | CPU per frame (ms) | other work (% of a core) |",
+              "|---|---|---|---|---|---|---|"]
     lines += [f"| {b.start_s:.0f} | {b.frames} | {b.dropped} | {_num(b.p50_ms)} | {_num(b.p99_ms)} | "
-              f"{_num(b.cpu_ms_per_frame)} |" for b in verdict.bins]
+              f"{_num(b.cpu_ms_per_frame)} | {_num(b.other_cpu_pct, 0)} |" for b in verdict.bins]
+    lines += ["", "Other work is the CPU every other process on the machine used: a latency that rises with it is "
+              "the machine's load, not the run's."]
     if verdict.faults:
         lines += ["", f"## Faults ({s['faults']}, {s['faults_failed']} failed; "
                   f"stop bound {STOP_BOUND_S * 1000:.0f} ms, resume bound {RESUME_BOUND_S:.0f} s)", "",
@@ -70,12 +74,19 @@ def markdown(verdict: Verdict) -> list[str]:
     return lines
 
 
-def _num(value: float | None) -> str:
-    return "-" if value is None else f"{value:.2f}"
+def _num(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
 def _ms(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}"
+
+
+def _work(value: Any) -> str:
+    """The other work in the first and last windows, in % of a core."""
+    if not value or None in value:
+        return "not measured"
+    return f"{value[0]:.0f}% and {value[1]:.0f}% of a core"
 
 
 def _pair(value: Any) -> str:

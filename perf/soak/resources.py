@@ -38,6 +38,9 @@ class Reading:
     footprint_kb: int | None
     shm_files: int
     shm_kb: int
+    machine_busy_s: float | None = None
+    """CPU seconds every process on the machine has used since boot (``/proc/stat``), so the report can
+    tell the run's own CPU from other work beside it: a p99 that rises with it is the machine's load."""
 
 
 @dataclass
@@ -103,6 +106,16 @@ def shm_usage() -> tuple[int, int]:
     return files, kb
 
 
+def machine_busy_s() -> float | None:
+    """Busy CPU seconds of all cores since boot: the first ``/proc/stat`` line less idle and iowait."""
+    try:
+        fields = [int(v) for v in (PROC / "stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    busy = sum(fields[:8]) - fields[3] - fields[4]  # user nice system idle iowait irq softirq steal
+    return busy / os.sysconf("SC_CLK_TCK")
+
+
 def alive(pid: int) -> bool:
     """Running, and not a zombie waiting for its parent."""
     return process_state(pid) not in (None, "Z")
@@ -151,7 +164,7 @@ class ResourceSampler:
             return None
         footprint = footprint_kb(pids.values()) if self.footprint else None
         files, kb = shm_usage()
-        reading = Reading(now, processes, footprint, files, kb)
+        reading = Reading(now, processes, footprint, files, kb, machine_busy_s())
         with self._lock:
             self.log.readings.append(reading)
         return reading

@@ -38,6 +38,8 @@ class Bin:
     p99_ms: float | None
     cpu_ms_per_frame: float | None = None
     """CPU of every process of the run in the bin, over the frames decided in it."""
+    other_cpu_pct: float | None = None
+    """CPU the rest of the machine used in the bin, in % of one core: other work beside the run."""
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -106,7 +108,8 @@ def latency_in(decided: list[Decided], start_s: float, end_s: float) -> tuple[fl
 
 def with_cpu(timeline: list[Bin], readings: list[Reading], start_s: float) -> list[Bin]:
     """Each bin with its CPU per frame: per process (by pid, so a restarted one is a new process), the
-    CPU used between the readings nearest the bin's edges, summed, over the bin's frames."""
+    CPU used between the readings nearest the bin's edges, summed, over the bin's frames; and what the
+    rest of the machine used meanwhile."""
     out = []
     for b in timeline:
         lo, hi = start_s + b.start_s, start_s + b.start_s + _width(timeline)
@@ -118,7 +121,11 @@ def with_cpu(timeline: list[Bin], readings: list[Reading], start_s: float) -> li
         before = {p.pid: p.cpu_s for p in first.processes.values()}
         used = sum(p.cpu_s - before[p.pid] for p in last.processes.values() if p.pid in before)
         frames = b.frames * (last.t_s - first.t_s) / (hi - lo)
-        out.append(replace(b, cpu_ms_per_frame=round(1000 * used / frames, 3) if frames else None))
+        other = None
+        if first.machine_busy_s is not None and last.machine_busy_s is not None and last.t_s > first.t_s:
+            other = round(100 * max(0.0, last.machine_busy_s - first.machine_busy_s - used) / (last.t_s - first.t_s), 1)
+        out.append(replace(b, cpu_ms_per_frame=round(1000 * used / frames, 3) if frames else None,
+                           other_cpu_pct=other))
     return out
 
 

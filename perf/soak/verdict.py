@@ -67,6 +67,7 @@ def judge(run: SoakRun) -> Verdict:
         "seed": run.options.seed, "fps": run.options.fps,
         "frames_decided": frames, "frames_dropped": dropped,
         "latency_first_window_ms": first, "latency_last_window_ms": last,
+        "other_work_pct": [_other_work(timeline, run.started_s, span) for span in (spans.first, spans.last)],
         "windows_s": [[round(a - run.started_s, 1), round(b - run.started_s, 1)] for a, b in (spans.first, spans.last)],
         "wire_values": len(run.wire.values), "wire_bytes": run.wire.bytes_seen,
         "bytes_while_booting": run.wire.early_bytes, "unsafe_events": len(run.wire.unsafe),
@@ -76,6 +77,13 @@ def judge(run: SoakRun) -> Verdict:
         **_fault_figures(faults),
     }
     return Verdict(checks, faults, timeline, summary)
+
+
+def _other_work(timeline: list[Bin], start_s: float, span: tuple[float, float]) -> float | None:
+    """The mean CPU (% of a core) other processes used in the bins of one window."""
+    values = [b.other_cpu_pct for b in timeline
+              if b.other_cpu_pct is not None and span[0] <= start_s + b.start_s < span[1]]
+    return round(statistics.fmean(values), 1) if values else None
 
 
 def _fault_figures(faults: list[FaultResult]) -> dict[str, Any]:

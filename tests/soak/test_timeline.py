@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 from lanepilot.perf.soak.budgets import drop_check, growth_checks, latency_check, memory_check, windows
@@ -81,3 +82,27 @@ def test_cpu_per_frame_follows_each_process_by_pid() -> None:
     first, second = with_cpu(timeline, readings, 0.0)
     assert first.cpu_ms_per_frame == 3.333
     assert second.cpu_ms_per_frame is not None and second.cpu_ms_per_frame < 3.333
+
+
+def test_other_work_on_the_machine_is_the_busy_cpu_less_the_runs_own() -> None:
+    from lanepilot.perf.soak.timeline import Bin, with_cpu
+
+    timeline = [Bin(0.0, 300, 0, 10.0, 20.0), Bin(10.0, 300, 0, 10.0, 20.0)]
+    # The run uses 0.2 core all along; the machine 0.5 core in the first bin and 1.4 in the second.
+    readings = [Reading(float(t), {"tracking": ProcessReading(1, 1, 1, 1, 0.2 * t)}, None, 0, 0,
+                        0.5 * t if t <= 10 else 5.0 + 1.4 * (t - 10)) for t in range(0, 21)]
+    first, second = with_cpu(timeline, readings, 0.0)
+    assert first.other_cpu_pct == 30.0
+    assert second.other_cpu_pct == 120.0
+
+
+def test_the_machine_busy_time_is_read_and_grows() -> None:
+    from lanepilot.perf.soak.resources import machine_busy_s
+
+    before = machine_busy_s()
+    deadline = time.monotonic() + 10.0
+    after = before
+    while after == before and time.monotonic() < deadline:
+        sum(i * i for i in range(200_000))
+        after = machine_busy_s()
+    assert before is not None and after is not None and after > before
