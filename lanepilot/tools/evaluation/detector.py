@@ -33,10 +33,16 @@ class Detection:
     ms: float
     raw: LaneDetection
     roi_top: int = 0
+    centre: Line | None = None
+    """The centre line of the ``centre`` and ``centre+edge`` lane models; None with ``pair``."""
+
+    def line(self, side: str) -> Line | None:
+        """``left``, ``right`` or ``centre``."""
+        return {"left": self.left, "right": self.right, "centre": self.centre}[side]
 
     def x_at(self, side: str, y_image: float) -> float | None:
         """x in image pixels where this side's lane crosses image row ``y_image``; None if no lane."""
-        line = self.left if side == "left" else self.right
+        line = self.line(side)
         if line is None:
             return None
         sx = self.image_size[0] / self.work_size[0]
@@ -50,7 +56,7 @@ class Detection:
 
     def line_in_image(self, side: str) -> Line | None:
         """This side's lane in image pixels (a curve stays a curve)."""
-        line = self.left if side == "left" else self.right
+        line = self.line(side)
         if line is None:
             return None
         sx = self.image_size[0] / self.work_size[0]
@@ -74,17 +80,23 @@ class Detector:
         """The ROI's top row at the working size."""
         return self._pre.roi_top(self.size[1])
 
+    def _detect(self, edges: np.ndarray, roi_top: int) -> LaneDetection:
+        """The Hough stage's call, with the ``[lanes]`` model and where the car keeps its line."""
+        lanes = self.config.lanes
+        expected = (0.5 + lanes.centre_offset) * self.size[0]
+        return detect_lanes(edges, self.config.hough, roi_top, lanes.model, expected)
+
     def __call__(self, image: np.ndarray) -> Detection:
         frame = resize_to(image, *self.size)
         if not self._warm:
             # OpenCV builds some tables on its first call (Lab conversion: about 50 ms here), once per
             # process, which a car pays at start-up; one untimed run keeps it out of ms per frame.
-            detect_lanes(self._pre(frame, out=self._edges), self.config.hough, self.roi_top())
+            self._detect(self._pre(frame, out=self._edges), self.roi_top())
             self._warm = True
         roi_top = self.roi_top()
         start = time.perf_counter()
         edges = self._pre(frame, out=self._edges)
-        found = detect_lanes(edges, self.config.hough, roi_top)
+        found = self._detect(edges, roi_top)
         ms = 1e3 * (time.perf_counter() - start)
         return Detection(
             left=found.left,
@@ -94,6 +106,7 @@ class Detector:
             ms=ms,
             raw=found,
             roi_top=roi_top,
+            centre=found.centre,
         )
 
     def edges(self, image: np.ndarray) -> np.ndarray:

@@ -13,6 +13,8 @@ import cv2
 from lanepilot.base.config import AppConfig, ConfigError
 
 from .labels import discover
+from .linelabels import discover_lines, split_lines
+from .linerunner import run_line_sources, write_line_overlays
 from .plots import error_histogram
 from .report import format_table, write_overlays, write_results
 from .runner import camera_for, run_sources, split_frames
@@ -34,10 +36,13 @@ def run_labelled(
     if not root.is_dir():
         raise ConfigError(f"{root}: no such data folder (give PATH or set LANEPILOT_DATA)")
     frames = discover(root, image_size)
+    lines = discover_lines(root, image_size)
     if args.source:
         frames = [f for f in frames if f.source in set(args.source)]
+        lines = [f for f in lines if f.source in set(args.source)]
     frames = split_frames(frames, getattr(args, "split", "all"))
-    if not frames:
+    lines = split_lines(lines, getattr(args, "split", "all"))
+    if not frames and not lines:
         raise ConfigError(f"{root}: no labelled frames found")
 
     named = {f.source: f.camera for f in frames if f.camera}
@@ -47,7 +52,10 @@ def run_labelled(
         camera = named[source] if args.camera == "auto" and source in named else camera_for(source, args.camera)
         return camera, config_for(args, camera)
 
-    runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance)
+    runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance) if frames else []
+    pair_runs = [r for r in runs if "+" not in r.source]
+    line_runs, models = run_line_sources(lines, configure, tolerance=args.tolerance) if lines else ([], {})
+    runs += line_runs
     summaries = [run.summary for run in runs]
     table = format_table(summaries)
     split = getattr(args, "split", "all")
@@ -60,9 +68,12 @@ def run_labelled(
         "tolerance": args.tolerance,
         "split": split,
         "data": str(root),
+        "lane_model": {run.source: models.get(run.source, "pair") for run in runs},
     }
     write_results(out / "results.json", runs, root, meta)
-    write_overlays(out / "failures", [r for r in runs if "+" not in r.source], root)
+    write_overlays(out / "failures", pair_runs, root)
+    if line_runs:
+        log.info("%d line failure overlays in %s", write_line_overlays(out / "failures", line_runs), out / "failures")
     error_histogram(out / "errors.png", summaries, f"lateral error, preset {args.preset}")
     (out / "table.txt").write_text(table + "\n", encoding="utf-8")
     log.info("wrote %s (results.json, table.txt, errors.png, failures/)", out)

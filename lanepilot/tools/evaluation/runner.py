@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import cv2
 
@@ -30,8 +30,10 @@ __all__ = [
     "Progress",
     "SourceRun",
     "camera_for",
+    "ScoredFrame",
     "run_sources",
     "split_frames",
+    "summarize_frames",
 ]
 
 log = logging.getLogger(__name__)
@@ -116,13 +118,22 @@ def _round(value: float | None, digits: int = 1) -> float | None:
     return None if value is None else round(value, digits)
 
 
+class ScoredFrame(Protocol):
+    """What a run's frame offers the report: a pair label's ``FrameResult`` or a line's ``LineResult``."""
+
+    score: FrameScore
+    ms: float
+
+    def record(self, root: Path) -> dict[str, Any]: ...
+
+
 @dataclass
 class SourceRun:
     """One source's results: the camera profile it ran with, its frames and its summary."""
 
     source: str
     camera: str
-    frames: list[FrameResult]
+    frames: Sequence[ScoredFrame]
     summary: SourceSummary
 
 
@@ -214,15 +225,15 @@ def run_sources(
                 tp = tracked_prediction(label, detection, tracker)
                 tracked.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
             progress.step(source)
-        runs.append(SourceRun(source, camera, results, _summary(source, results)))
+        runs.append(SourceRun(source, camera, results, summarize_frames(source, results)))
         if tracked:
             name = source + TRACKED_SUFFIX
-            runs.append(SourceRun(name, camera, tracked, _summary(name, tracked)))
+            runs.append(SourceRun(name, camera, tracked, summarize_frames(name, tracked)))
         if track:
             consecutive = _run_consecutive(labels, config, camera, tolerance)
             if consecutive:
                 name = source + SEQUENCE_SUFFIX
-                runs.append(SourceRun(name, camera, consecutive, _summary(name, consecutive)))
+                runs.append(SourceRun(name, camera, consecutive, summarize_frames(name, consecutive)))
     return runs
 
 
@@ -287,7 +298,8 @@ def _run_consecutive(
     return results
 
 
-def _summary(source: str, results: Sequence[FrameResult]) -> SourceSummary:
+def summarize_frames(source: str, results: Sequence[ScoredFrame]) -> SourceSummary:
+    """One run's summary from its frames' scores and detector times."""
     return summarize(source, [r.score for r in results], [r.ms for r in results])
 
 
