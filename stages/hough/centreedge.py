@@ -93,11 +93,18 @@ def find_centre_edge(
             mid, half = 0.5 * (w_lo + w_hi) * width, max(0.5 * (w_hi - w_lo) * width, 1e-9)
             total = total * np.exp(-params.width_prior * ((lane - mid) / half) ** 2)
         total = np.where(ok, total, -np.inf)
+        fitted: dict[tuple[int, int], Line] = {}
+
+        def fit(v: int, b: int) -> Line:
+            """A cell's line, refitted and grown once however many pairs it is tried in."""
+            if (v, b) not in fitted:
+                fitted[(v, b)] = shaped(votes, votes.line(v, b), params, roi_top)
+            return fitted[(v, b)]
+
         # Best pairs first; the refit moves lines a little, so the lane is checked again after it.
         for flat_index in np.argsort(-total, axis=None)[: min(_PAIRS_TRIED, int(ok.sum()))]:
             i, j = np.unravel_index(int(flat_index), total.shape)
-            centre = shaped(votes, votes.line(int(vc[i]), int(bc[i])), params, roi_top)
-            edge = shaped(votes, votes.line(int(ve[j]), int(be[j])), params, roi_top)
+            centre, edge = fit(int(vc[i]), int(bc[i])), fit(int(ve[j]), int(be[j]))
             if _still_a_lane(centre, edge, votes, params, roi_top):
                 return centre, edge, int(round(sc[i])), int(round(se[j]))
     best_c, best_e = float(score_c.max()), float(score_e.max())
