@@ -157,3 +157,14 @@ def test_eval_scores_the_duckietown_labels_as_a_source(lane_data: Path, tmp_path
     assert all(results["summary"][run]["frames"] == 2 for run in results["summary"])
     assert {r["image"] for r in results["frames"]} == {
         "duckietown/dt-core_line_detector_test_image.jpg", "duckietown/lib-dt-computer-vision_image0.jpg"}
+
+
+def test_a_source_toml_names_the_source_and_its_camera(tmp_path: Path) -> None:
+    """As the simulator's label export writes a folder: ``source.toml`` and the line file, no ego lanes."""
+    _track(tmp_path, LINES[:2])
+    (tmp_path / "track" / "source.toml").write_text('name = "sim-centre"\ncamera = "tape"\n')
+    out = tmp_path / "out"
+    assert main(["eval", str(tmp_path), "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["camera"] == {"sim-centre:centre": "tape"}
+    assert results["summary"]["sim-centre:centre"]["all_labelled_found"]["k"] == 2

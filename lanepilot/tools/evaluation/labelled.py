@@ -45,7 +45,7 @@ def run_labelled(
     if not frames and not lines:
         raise ConfigError(f"{root}: no labelled frames found")
 
-    named = {f.source: f.camera for f in frames if f.camera}
+    named = {f.source: f.camera for f in [*frames, *lines] if f.camera}
 
     def configure(source: str) -> tuple[str, AppConfig]:
         """The user's --camera; with auto, the profile the source's own folder names, else its default."""

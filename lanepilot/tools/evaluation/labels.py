@@ -34,6 +34,7 @@ import numpy as np
 __all__ = [
     "EGO_FILE",
     "HELD_OUT_FILE",
+    "LINE_LABEL_FILES",
     "SOURCE_FILE",
     "FrameLabel",
     "RowLabel",
@@ -56,6 +57,8 @@ log = logging.getLogger(__name__)
 
 EGO_FILE = "ego_lanes.jsonl"
 SOURCE_FILE = "source.toml"
+LINE_LABEL_FILES = ("centre_line.json", "edge_line.json")
+"""Single-line label files (``linelabels``): a source folder may hold these instead of ``EGO_FILE``."""
 HELD_OUT_FILE = Path(__file__).with_name("held_out_labels.jsonl")
 # TuSimple's own frames are 1280x720; a label file whose rows reach past an image's height was written
 # for that size (the official labels beside a downscaled copy) and is scaled to the image.
@@ -367,6 +370,8 @@ def discover(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> l
     """
     chosen: dict[str, FrameLabel] = {}
     for folder in source_folders(root):
+        if not (folder / EGO_FILE).is_file() and any((folder / name).is_file() for name in LINE_LABEL_FILES):
+            continue  # a source of single-line labels only: ``linelabels`` reads it
         for frame in load_source_folder(folder):
             chosen.setdefault(frame.key, frame)
     ego = root / EGO_FILE

@@ -4,7 +4,8 @@
 holds one file per line it labels, named for the line: ``centre_line.json`` (the line the car follows,
 or a road's centre line) and ``edge_line.json`` (the edge line right of the car's lane, on a
 Duckietown road). Image names are relative to the file's folder. Any such file below the data folder
-is a labelled source, named as its folder is (``source_of``).
+is a labelled source, named as its folder is (``source_of``), or as the ``source.toml`` beside it
+says (its ``name``, and the ``camera`` profile its frames are read with), as for pair labels.
 
 The project also labels frames of its own, kept here beside the held-out labels: ``line_labels/<folder>``
 holds the line files of the data folder's ``<folder>`` (its images stay where they are; nothing is
@@ -13,21 +14,23 @@ copied), and they join whenever that folder is below the data folder being score
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
 import os
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .labels import source_of
+from .labels import LINE_LABEL_FILES, SOURCE_FILE, source_of
 
 __all__ = ["LINE_FILES", "LINE_LABELS_DIR", "LineLabel", "discover_lines", "load_line_file", "split_lines"]
 
 log = logging.getLogger(__name__)
 
-LINE_FILES = {"centre_line.json": "centre", "edge_line.json": "edge"}
+LINE_FILES = dict(zip(LINE_LABEL_FILES, ("centre", "edge"), strict=True))
 """File name -> the line it labels."""
 LINE_LABELS_DIR = Path(__file__).with_name("line_labels")
 
@@ -43,6 +46,8 @@ class LineLabel:
     height: int
     points: tuple[tuple[float, float], ...]
     label_file: str = ""
+    camera: str = ""
+    """The camera profile the folder's ``source.toml`` names, or empty: the source's default."""
 
     @property
     def key(self) -> tuple[str, str]:
@@ -94,14 +99,27 @@ def _line_files(root: Path) -> list[Path]:
     return sorted(found)
 
 
+def _described(folder: Path, default: str) -> tuple[str, str]:
+    """(source name, camera profile) of a folder: its ``source.toml``'s (as the simulator's label
+    export writes one beside its frames), else ``default`` and the source's default camera."""
+    meta_path = folder / SOURCE_FILE
+    if not meta_path.is_file():
+        return default, ""
+    try:
+        meta = tomllib.loads(meta_path.read_text(encoding="utf-8"))
+        return str(meta["name"]), str(meta.get("camera", ""))
+    except (OSError, KeyError, tomllib.TOMLDecodeError) as error:
+        raise ValueError(f"{meta_path}: not a source description: {error}") from None
+
+
 def discover_lines(root: Path, size_of: Callable[[Path], tuple[int, int] | None]) -> list[LineLabel]:
     """Every single-line label below ``root``: its own line files first, then the project's own."""
     chosen: dict[tuple[str, str], LineLabel] = {}
     for path in _line_files(root):
         relative = path.parent.relative_to(root)
-        source = source_of(relative) if relative.parts else root.resolve().name
+        source, camera = _described(path.parent, source_of(relative) if relative.parts else root.resolve().name)
         for label in load_line_file(path, path.parent, source, size_of):
-            chosen.setdefault(label.key, label)
+            chosen.setdefault(label.key, dataclasses.replace(label, camera=camera))
     for path in _line_files(LINE_LABELS_DIR) if LINE_LABELS_DIR.is_dir() else []:
         relative = path.parent.relative_to(LINE_LABELS_DIR)
         images = root / relative
