@@ -67,6 +67,7 @@ def test_simlabels_writes_the_line_labels_of_centre_line_frames(tmp_path: Path) 
     edge = json.loads((folder / "edge_line.json").read_text())
     records = [json.loads(line) for line in (folder / "ego_lanes.jsonl").read_text().splitlines()]
     assert sorted(centre) == sorted(edge) == sorted(r["image"] for r in records)
+    assert all(centre.values()) and all(edge.values()), "no empty labels"
     assert all((folder / image).exists() for image in centre)
     assert all(len(points) >= 3 for points in centre.values())
     world = World(tracks[0], world_params("duckietown", camera_names()[0], specs[0].seed), None)

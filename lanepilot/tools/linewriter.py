@@ -35,10 +35,12 @@ class LineLabelWriter:
         self._pending = 0
 
     def add(self, world: World, image: str) -> dict[str, list[list[float]]]:
-        """Label the frame the world sees now, saved at ``image`` (relative to the folder)."""
+        """Label the frame the world sees now, saved at ``image`` (relative to the folder). A line that is
+        nowhere in the frame gets no entry (the format has no empty labels: eval refuses them)."""
         found = frame_labels(world)
         for role, points in found.items():
-            self.labels.setdefault(role, {})[image] = points
+            if points:
+                self.labels.setdefault(role, {})[image] = points
         self._pending += 1
         if self._pending >= FLUSH_EVERY:
             self.flush()
