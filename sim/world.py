@@ -7,10 +7,8 @@ on the track (progress, offset, lane departures, bumps, auto exposure).
 
 A lane departure is a wheel crossing a lane line: the outer edge of a wheel's contact patch beyond
 the middle of the tape. With the 30 cm wheel track and 2.5 cm wheels that is a car centre 11.25 cm
-off the lane centre on a straight. On a centre-line track (``track.lane_model`` other than ``pair``)
-the track's centre line is the path the car should drive (over the line, or the middle of the lane
-between a centre and an edge line) and a departure is the car's centre more than the track's
-``departure_m`` off it.
+off the lane centre on a straight. On a centre-line track it is the car's centre more than the
+track's ``departure_m`` off the path it should drive (``departure``).
 """
 
 from __future__ import annotations
@@ -25,6 +23,7 @@ from .camera import Mount, Pose, View
 from .camerafile import DEFAULT_CAMERA, CameraModel
 from .camerafile import load as load_camera
 from .centreline import Centreline
+from .departure import departure_excess, departure_limit
 from .firmware import Firmware
 from .render import CameraLook, GlareSpot, Renderer
 from .sensor import FrameMotion, Sensor, SensorParams
@@ -135,8 +134,7 @@ class World:
         self.scene_gain = 1.0
         self.glare = tuple(self._glare_spot(h) for h in track.hazards if isinstance(h, Glare))
         p = params.vehicle
-        self.departure_limit = (track.departure_m if track.lane_model != "pair" else
-                                track.line_offset_m - 0.5 * p.track_width_m - 0.5 * p.wheel_width_m)
+        self.departure_limit = departure_limit(track, p)
         """How far the car's centre may be off the centre line on a straight before a departure."""
 
     def place(self, x: float, y: float, psi: float) -> None:
@@ -183,7 +181,7 @@ class World:
         if st.speed > 0.01:
             pr.abs_lateral_time += abs(loc.lateral) * dt
             pr.driven_time += dt
-        excess = self._excess(loc.lateral, loc.index)
+        excess = departure_excess(self.track, self.line, self.vehicle, loc.lateral, loc.index)
         pr.wheel_excess = excess
         if excess > 0 and not pr.departed:
             pr.departures += 1
@@ -192,18 +190,6 @@ class World:
         pr.off_track = abs(loc.lateral) > edge + OFF_TRACK_M
         self._check_bumps(pr.s_lap - ds, pr.s_lap, ds)
         self._update_exposure(dt)
-
-    def _excess(self, lateral: float, index: int) -> float:
-        """How far past a departure the car is (m; > 0 is one): a pair track's worse wheel past the middle
-        of its tape, a centre-line track's car centre past ``departure_m`` from the path."""
-        if self.track.lane_model != "pair":
-            return abs(lateral) - self.track.departure_m
-        excess = -math.inf
-        for wx, wy in self.vehicle.wheel_points():
-            wheel = self.line.locate(wx, wy, index)
-            excess = max(excess, abs(wheel.lateral) + 0.5 * self.params.vehicle.wheel_width_m
-                         - self.track.line_offset_m)
-        return excess
 
     def _check_bumps(self, before: float, after: float, ds: float) -> None:
         if ds <= 0:
