@@ -21,12 +21,14 @@ import logging
 import math
 import os
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
+
+from .worldmeasure import Stats, measure, table
+from .worldtiming import timing
 
 log = logging.getLogger("worldshots")
 
@@ -37,73 +39,9 @@ TAPE_ROWS = (0.9, 0.75)
 TRACK = "s-bends"
 POSES = ((1.0, 0.01, 2.0), (7.5, -0.02, -3.0), (13.0, 0.02, 4.0))
 """(s metres along the track, lateral offset m, heading error degrees) of the simulated frames."""
-SATURATED = 250
 LANE_WIDTH_M = 0.30
 """The pictures' lane: the DeepPiCar lane seen from its 0.10 m camera (tapes 286 px apart at row 216 of
 320x240, the lens's f = 123 px) is about 0.30 m between tape centres, narrower than the tracks' 0.55."""
-
-
-@dataclass
-class Stats:
-    """What was measured on one set of frames (medians over the frames)."""
-
-    frames: int = 0
-    floor_hsv: list[tuple[float, float, float]] = field(default_factory=list)
-    floor_bgr: list[tuple[float, float, float]] = field(default_factory=list)
-    texture: list[float] = field(default_factory=list)
-    tape_hsv: list[tuple[float, float, float]] = field(default_factory=list)
-    tape_px: list[float] = field(default_factory=list)
-    saturated: list[float] = field(default_factory=list)
-
-    def row(self) -> list[str]:
-        def med(values: list[Any], digits: int = 0) -> str:
-            if not values:
-                return "-"
-            m = np.median(np.asarray(values, dtype=float), axis=0)
-            return ", ".join(f"{v:.{digits}f}" for v in np.atleast_1d(m))
-
-        hsv = [(2 * h, 100 * s / 255, 100 * v / 255) for h, s, v in self.floor_hsv]
-        tape = [(2 * h, 100 * s / 255, 100 * v / 255) for h, s, v in self.tape_hsv]
-        return [str(self.frames), med(self.floor_bgr), med(hsv), med(self.texture, 1), med(tape), med(self.tape_px),
-                f"{100 * float(np.median(self.saturated)):.1f}" if self.saturated else "-"]
-
-
-def measure(image: np.ndarray, stats: Stats, tapes: list[tuple[int, float | None]]) -> None:
-    """Add one 320x240 frame's measurements; ``tapes``: (row, x) of the tape centres (x None: not seen)."""
-    h, w = image.shape[:2]
-    patch = image[int(0.80 * h):int(0.95 * h), int(0.42 * w):int(0.58 * w)]
-    hsv = cv2.cvtColor(patch, cv2.COLOR_BGR2HSV).reshape(-1, 3)
-    stats.frames += 1
-    stats.floor_hsv.append(tuple(np.median(hsv, axis=0)))
-    stats.floor_bgr.append(tuple(np.median(patch.reshape(-1, 3), axis=0)))
-    grey = cv2.cvtColor(patch, cv2.COLOR_BGR2GRAY).astype(np.float32)
-    stats.texture.append(float((grey - cv2.GaussianBlur(grey, (0, 0), 1.5)).std()))
-    stats.saturated.append(float((image[int(0.45 * h):].max(axis=2) >= SATURATED).mean()))
-    for y, x in tapes:
-        if x is None or not 4 <= x < w - 4:
-            continue
-        u = int(round(x))
-        pixel = image[y - 1:y + 2, u - 1:u + 2].reshape(-1, 3)
-        stats.tape_hsv.append(tuple(np.median(cv2.cvtColor(pixel[None], cv2.COLOR_BGR2HSV)[0], axis=0)))
-        stats.tape_px.append(_tape_width(image[y], u))
-
-
-def _tape_width(row: np.ndarray, u: int) -> float:
-    """Pixels of the tape across one row around ``u``: those nearer the tape's colour than the floor's."""
-    seg = row[max(0, u - 30):u + 30].astype(np.float32)
-    centre = row[u].astype(np.float32)
-    floor = np.median(np.concatenate([seg[:8], seg[-8:]]), axis=0)
-    d_tape = np.linalg.norm(seg - centre, axis=1)
-    d_floor = np.linalg.norm(seg - floor, axis=1)
-    near = d_tape < d_floor
-    i = min(u, 30)
-    left = i
-    while left > 0 and near[left - 1]:
-        left -= 1
-    right = i
-    while right < len(near) - 1 and near[right + 1]:
-        right += 1
-    return float(right - left + 1)
 
 
 def fit(image: np.ndarray) -> np.ndarray:
@@ -288,44 +226,6 @@ def shoot(world_name: str, data: Path, out: Path, camera: str, seed: int | None,
     picture = np.vstack([_strip(real), _strip(sim)])
     cv2.imwrite(str(out / f"{world_name}.png"), picture)
     return real_stats, sim_stats, names
-
-
-def table(rows: list[tuple[str, str, Stats]]) -> str:
-    head = ["world", "frames", "n", "floor BGR", "floor HSV (deg, %, %)", "texture (grey)", "tape HSV (deg, %, %)",
-            "tape px (rows 0.9, 0.75 H)", "saturated below horizon (%)"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for world, what, stats in rows:
-        lines.append("| " + " | ".join([world, what, *stats.row()]) + " |")
-    return "\n".join(lines)
-
-
-def timing(world_name: str, frames: int = 600, step_m: float = 0.017) -> dict[str, float]:
-    """CPU ms a frame (``World.render``, its default camera model) driving the oval's first metres at 30 fps
-    and 0.51 m/s: the median frame (floor tiles already drawn), the mean with the tiles drawn on the way,
-    and the mean cost of the three tiles around the car (tape on them)."""
-    import time
-
-    from lanepilot.sim.texture import TILE as TILE_PX
-    from lanepilot.sim.trackfile import load_track
-    from lanepilot.sim.world import World, WorldParams
-
-    world = World(load_track("oval"), WorldParams(world=world_name, world_from_track=False), None)
-    spent = []
-    for k in range(frames):
-        i = world.line.index_of(1.0 + k * step_m)
-        x, y = world.line.offset_xy(0.0, np.array([i]))[0]
-        world.place(float(x), float(y), float(world.line.psi[i]))
-        t0 = time.thread_time()
-        world.render(k)
-        spent.append(time.thread_time() - t0)
-    tex = world.texture
-    u, v = tex.to_pixels(np.array([[world.vehicle.state.x, world.vehicle.state.y]]))[0] // TILE_PX
-    t0 = time.thread_time()
-    for j in range(3):
-        tex.render_tile(int(v), int(u) + j - 1)
-    tile = (time.thread_time() - t0) / 3
-    return {"median_ms": 1000 * float(np.median(spent)), "mean_ms": 1000 * float(np.mean(spent)),
-            "tiles": float(tex.tiles_rendered), "tile_ms": 1000 * tile}
 
 
 def main(argv: list[str] | None = None) -> int:
