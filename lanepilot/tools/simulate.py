@@ -193,7 +193,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     try:
         if args.list_worlds:
             for name in worldfile.names():
-                log.info("%-8s %s", name, worldfile.load(name).title)
+                log.info("%-10s %s", name, worldfile.load(name).title)
             return 0
         if args.world is not None:
             worldfile.load(args.world)
