@@ -163,8 +163,13 @@ def test_a_source_toml_names_the_source_and_its_camera(tmp_path: Path) -> None:
     """As the simulator's label export writes a folder: ``source.toml`` and the line file, no ego lanes."""
     _track(tmp_path, LINES[:2])
     (tmp_path / "track" / "source.toml").write_text('name = "sim-centre"\ncamera = "tape"\n')
+    # The export's pair labels of a centre-line track have no lane in them: no row of their own.
+    empty = {"width": 640, "height": 480, "rows": {"432": {"x_left": None, "x_right": None}}}
+    (tmp_path / "track" / "ego_lanes.jsonl").write_text(
+        "".join(json.dumps({"image": f"{k}.png", **empty}) + "\n" for k in range(2)))
     out = tmp_path / "out"
     assert main(["eval", str(tmp_path), "--out", str(out)]) == 0
     results = json.loads((out / "results.json").read_text())
     assert results["camera"] == {"sim-centre:centre": "tape"}
+    assert set(results["summary"]) == {"sim-centre:centre"}
     assert results["summary"]["sim-centre:centre"]["all_labelled_found"]["k"] == 2

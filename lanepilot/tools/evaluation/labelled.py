@@ -55,7 +55,10 @@ def run_labelled(
     runs = run_sources(frames, configure, track=args.track, tolerance=args.tolerance) if frames else []
     pair_runs = [r for r in runs if "+" not in r.source]
     line_runs, models = run_line_sources(lines, configure, tolerance=args.tolerance) if lines else ([], {})
-    runs += line_runs
+    # A centre-line track's frames have pair labels with no lane in them: only their lines are scored.
+    lined = {label.source for label in lines}
+    runs = [r for r in runs if r.summary.all_found.n or r.source.split("+")[0] not in lined] + line_runs
+    pair_runs = [r for r in pair_runs if r in runs]
     summaries = [run.summary for run in runs]
     table = format_table(summaries)
     split = getattr(args, "split", "all")
