@@ -48,8 +48,8 @@ PIPELINE_STOP_WINDOW = 5
 """Frames before a motors-off stretch in which a stop from tracking explains it (the pipeline's latency)."""
 SIM_STALL_PERIODS = 3.0
 """Frames further apart than this many periods: the world was late (the serial stage's stale rule)."""
-GRID_COLUMNS = ("world", "track", "case", "completed", "departures", "both lanes measured", "max offset cm",
-                "frames", "wall s")
+GRID_COLUMNS = ("world", "track", "case", "completed", "departures", "both lanes measured",
+                "both in view, ideal lap", "max offset cm", "frames", "wall s")
 REALTIME_COLUMNS = ("world", "track", "case", "completed", "departures", "stale stops", "stops after a sim stall",
                     "sim stalls", "watchdog trips", "frames dropped", "both lanes measured", "max offset cm", "wall s")
 STAGE_LOG_LEVEL = "WARNING"
@@ -183,7 +183,8 @@ def grid_row(case: Case, summary: dict[str, Any]) -> Row:
     return Row(
         cells=(case.world, summary.get("track", case.track), case.label, _done(summary),
                str(summary.get("departures", "-")), "-" if both is None else f"{both:.0f}%",
-               _cm(summary), str(summary.get("frames", 0)), f"{summary.get('wall_s', 0):.0f}"),
+               _pct(summary.get("both_in_view_ideal_pct")), _cm(summary), str(summary.get("frames", 0)),
+               f"{summary.get('wall_s', 0):.0f}"),
         checks=(_completed(summary), equal("departures", summary.get("departures"), 0),
                 at_least("both lanes", both, BOTH_LANES_PCT, "%")),
         data={"case": case.as_dict(), "summary": summary},
@@ -230,6 +231,10 @@ def _done(summary: dict[str, Any]) -> str:
     return "yes" if summary.get("completed") else f"no ({summary.get('end', '?')})"
 
 
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}%"
+
+
 def _cm(summary: dict[str, Any]) -> str:
     value = summary.get("max_offset_cm")
     return "-" if value is None else f"{value:.1f}"
@@ -245,6 +250,8 @@ def run_case(case: Case, preset: str | None, camera: str | None, overrides: dict
     from lanepilot.sim.options import SimOptions
     from lanepilot.sim.trackfile import load_track
 
+    from .inview import both_in_view_pct
+
     os.environ.setdefault("LANEPILOT_LOG", STAGE_LOG_LEVEL)
     world = world_params(case.world)
     if camera is None and (preset or DEFAULT_PRESET) != "paper":
@@ -253,7 +260,8 @@ def run_case(case: Case, preset: str | None, camera: str | None, overrides: dict
     options = SimOptions(fps=case.fps, clock=case.clock, latency_frames=case.latency_frames, laps=case.laps,
                          world=world, video=False)
     load = os.getloadavg()[0]
-    result = run_track(load_track(case.track), options, base, out_dir)
+    track = load_track(case.track)
+    result = run_track(track, options, base, out_dir)
     summary = dict(result.summary)
     records = [dataclasses.asdict(r) for r in result.outcome.records]
     stops = classify_stops(records, 1.0 / case.fps)
@@ -262,6 +270,7 @@ def run_case(case: Case, preset: str | None, camera: str | None, overrides: dict
     summary["sim_stalls"] = sim_stalls(records, 1.0 / case.fps)
     summary["launcher_exit"] = result.launcher_exit
     summary["load_1min"] = round(load, 2)
+    summary["both_in_view_ideal_pct"] = both_in_view_pct(track, world, base)
     summary["serial_timing"] = {k: getattr(base.serial, k) for k in ("keepalive_ms", "stale_periods", "stale_min_ms",
                                                                      "stale_max_ms")}
     return summary
@@ -355,7 +364,10 @@ def run_grid(settings: Settings, estimate: Callable[[Case], float],
     result.notes += ["Totals:", "", *grid_totals(result.rows), ""]
     result.notes.append(_world_note(worlds) + " Lockstep: deterministic, as fast as the pipeline goes; "
                         "'+2 frames': commands reach the firmware two frames late. Both lanes measured: frames "
-                        "whose tracking had both sides `measured` (summary.json `both_lanes_measured_frames`).")
+                        "whose tracking had both sides `measured` (summary.json `both_lanes_measured_frames`). "
+                        "Both in view, ideal lap: the share of a lap driven on the centre line in which both "
+                        "tapes' centres lie in the frame on some row of the ROI, from the world's geometry: the "
+                        "most the camera can measure (shown, not judged).")
     if settings.quick:
         result.notes.append("Quick: one lap of the first track at 6 fps in every world, and with the latency in the "
                             "first world.")
