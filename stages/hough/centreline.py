@@ -11,12 +11,11 @@ and clutter that does not point at a vanishing point spreads out.
 The line is the accumulator's best cell, each weighed by a Gaussian prior on how far the line lies
 from where the car keeps it (``expected_x`` at the row the car steers by; judged at the bottom row,
 where lines lie furthest apart): another line beside it (a track's edge) must earn being followed
-with far more paint. The line must be steeper than the shallowest lane the camera's angle bands
-allow. The voted line is refitted by weighted least squares to its own pixels, one per row, and with
-``lane_model = "curve"`` grown into a curve as a pair's lines are, kept only when it gathers clearly
-more of the line's own pixels than the straight line (one line has no partner to keep its bend
-honest). Lines are fitted as x(y), so a line straight under the camera (vertical in the image) is
-no special case; it is handed on as a ``Line`` of very large slope.
+with far more paint. The line must be steeper than the
+shallowest lane the camera's angle bands allow. The voted line is refitted by weighted least squares
+to its own pixels, one per row, and with ``lane_model = "curve"`` grown into a curve as a pair's lines
+are. Lines are fitted as x(y), so a line straight under the camera (vertical in the image) is no
+special case; it is handed on as a ``Line`` of very large slope.
 """
 
 from __future__ import annotations
@@ -32,8 +31,7 @@ from ..lanes import Line
 from .curves import Curve, grow_curve
 from .vanishing import curve_rows
 
-__all__ = ["LineVotes", "find_centre", "line_of_xy", "line_xs", "own_pixels", "refit", "shaped", "steer_row",
-           "vote_lines"]
+__all__ = ["LineVotes", "find_centre", "line_of_xy", "refit", "shaped", "steer_row", "vote_lines"]
 
 # Pixels this close to the horizon (of the horizon-to-bottom span) are left out: their votes swing
 # across the bottom row with every pixel of noise.
@@ -43,8 +41,6 @@ _PLACE_SIGMA = 0.2
 # A refit needs this many inlier pixels (one per row) over this share of the rows below the horizon.
 _REFIT_MIN_PIXELS = 8
 _REFIT_MIN_SPAN = 0.15
-# A centre line's curve must gather this many times the straight line's own pixels to be kept.
-_CURVE_GAIN = 1.2
 # dx/dy of an x(y) fit closer to 0 than this is stored as this: y = m*x + b cannot hold a vertical line.
 _MIN_LEAN = 1e-6
 
@@ -144,11 +140,8 @@ def refit(votes: LineVotes, line: Line, tol: float) -> Line:
     return line
 
 
-def shaped(votes: LineVotes, line: Line, params: HoughParams, roi_top: int | None, alone: bool = False) -> Line:
-    """The refitted line, grown into a curve over its pixels with the ``curve`` lane model.
-
-    ``alone``: a line with no partner whose place checks its bend (``centre+edge`` checks its two
-    lines stay a lane), whose curve must earn its keep (below)."""
+def shaped(votes: LineVotes, line: Line, params: HoughParams, roi_top: int | None) -> Line:
+    """The refitted line, grown into a curve over its pixels with the ``curve`` lane model."""
     tol = params.cluster_tolerance * votes.width
     line = refit(votes, line, tol)
     if params.lane_model != "curve":
@@ -156,31 +149,7 @@ def shaped(votes: LineVotes, line: Line, params: HoughParams, roi_top: int | Non
     rows = curve_rows(votes.height, params, roi_top)
     max_bow = params.curve_max_bow * votes.width
     grown = grow_curve(votes.xs, votes.ys, line, rows, votes.y_h, 2.0 * tol, max_bow, 0.5 * max_bow)
-    straight = Curve.of(line, *rows)
-    if grown is None or not alone:
-        return grown if grown is not None else straight
-    # One line has no partner to keep its bend honest (a pair's two curves must stay a lane): the
-    # curve must gather clearly more of the line's own pixels than the straight line does, or wood
-    # grain or a seam beside a worn tape leads it astray.
-    if own_pixels(votes, grown, tol) < _CURVE_GAIN * own_pixels(votes, straight, tol):
-        return straight
-    return grown
-
-
-def line_xs(line: Line, ys: np.ndarray) -> np.ndarray:
-    """x of a line (or curve) at every row of ``ys``."""
-    if isinstance(line, Curve):
-        return line.xs_at(ys)
-    return (ys - line.intercept) / line.slope
-
-
-def own_pixels(votes: LineVotes, line: Line, tol: float) -> float:
-    """Rows with a feature pixel within reach of ``line`` (narrowing to the horizon, as votes weigh),
-    weighed by depth as votes are."""
-    depth = np.clip((votes.ys - votes.y_h) / (votes.y_b - votes.y_h), 0.0, 1.0)
-    near = np.abs(votes.xs - line_xs(line, votes.ys)) <= np.maximum(1.0, tol * depth)
-    _, first = np.unique(votes.ys[near], return_index=True)
-    return float(depth[near][first].sum())
+    return grown if grown is not None else Curve.of(line, *rows)
 
 
 def steer_row(height: int, params: HoughParams, roi_top: int | None) -> float:
@@ -210,4 +179,4 @@ def find_centre(
     support = float(votes.acc[v, b])
     if not votes.steep[v, b] or support < max(params.min_support * votes.height, 1e-9):
         return None, 0
-    return shaped(votes, votes.line(int(v), int(b)), params, roi_top, alone=True), int(round(support))
+    return shaped(votes, votes.line(int(v), int(b)), params, roi_top), int(round(support))
