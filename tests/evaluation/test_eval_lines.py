@@ -12,7 +12,13 @@ import pytest
 
 from lanepilot.cli import main
 from lanepilot.tools.evaluation.labelled import image_size
-from lanepilot.tools.evaluation.linelabels import LINE_LABELS_DIR, LineLabel, discover_lines, load_line_file
+from lanepilot.tools.evaluation.linelabels import (
+    LINE_LABELS_DIR,
+    LineLabel,
+    discover_lines,
+    load_line_file,
+    split_lines,
+)
 from lanepilot.tools.evaluation.linescoring import LineResult, score_line
 from lanepilot.tools.evaluation.scoring import FrameScore
 from tests.centreline_scenes import GREEN, WHITE, YELLOW, H, Painted, config, draw, horizon
@@ -173,3 +179,15 @@ def test_a_source_toml_names_the_source_and_its_camera(tmp_path: Path) -> None:
     assert results["camera"] == {"sim-centre:centre": "tape"}
     assert set(results["summary"]) == {"sim-centre:centre"}
     assert results["summary"]["sim-centre:centre"]["all_labelled_found"]["k"] == 2
+
+
+def test_the_split_keeps_an_images_lines_together() -> None:
+    labels = [LineLabel(Path(f"{k}.jpg"), "dt", line, 640, 480, ((1.0, 2.0),))
+              for k in range(3) for line in ("centre", "edge")]
+    tune, report = split_lines(labels, "tune"), split_lines(labels, "report")
+    assert [(lab.image.name, lab.line) for lab in tune] == [
+        ("0.jpg", "centre"), ("0.jpg", "edge"), ("1.jpg", "centre"), ("1.jpg", "edge")]
+    assert [(lab.image.name, lab.line) for lab in report] == [("2.jpg", "centre"), ("2.jpg", "edge")]
+    assert split_lines(labels, "all") == labels
+    with pytest.raises(ValueError, match="split"):
+        split_lines(labels, "half")
