@@ -14,9 +14,8 @@ them.
 the lane pair; the angle bands still decide which side a line may belong to.
 
 The lane model (``[lanes] model``, issue 17) picks what is looked for: ``pair`` is all of the above;
-``centre`` one line near the image centre (``centreline``), reported as ``centre``; ``centre+edge``
-a centre line and the edge line to its right (``centreedge``), reported as ``left`` and ``right``
-(the lane's bounds, so they steer as a pair does) with the centre line as ``centre`` too.
+``centre`` one line near the image centre, ``centre+edge`` a centre line and the edge line to its
+right (``linemodels`` says what each reports).
 """
 
 from __future__ import annotations
@@ -32,9 +31,8 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line, average_lines, segment_slopes_intercepts
-from .centreedge import find_centre_edge
-from .centreline import find_centre
 from .curves import Curve
+from .linemodels import one_line_lanes
 from .pairing import pair_lanes
 from .vanishing import vote_pair
 
@@ -244,19 +242,11 @@ def _drawn(lines: tuple[Line | None, ...], height: int, params: HoughParams) -> 
 def _one_line_models(
     edges: np.ndarray, params: HoughParams, roi_top: int | None, model: str, expected_x: float | None
 ) -> LaneDetection:
-    """The ``centre`` and ``centre+edge`` lane models: their own finders; the lines are the debug segments."""
-    if model == "centre":
-        centre, votes = find_centre(edges, params, roi_top, expected_x)
-        left = right = None
-        n_left = n_right = 0
-    elif model == "centre+edge":
-        left, right, n_left, n_right = find_centre_edge(edges, params, roi_top)
-        centre, votes = left, n_left
-    else:
-        raise ValueError(f"unknown lane model {model!r}")
-    segments = _drawn((left, right) if model == "centre+edge" else (centre,), edges.shape[0], params)
-    return LaneDetection(left=left, right=right, n_segments=len(segments), n_left=n_left, n_right=n_right,
-                         segments=segments, centre=centre, n_centre=votes)
+    """The ``centre`` and ``centre+edge`` lane models (``linemodels``); the lines are the debug segments."""
+    found = one_line_lanes(edges, params, roi_top, model, expected_x)
+    segments = _drawn(found.drawn(), edges.shape[0], params)
+    return LaneDetection(left=found.left, right=found.right, n_segments=len(segments), n_left=found.n_left,
+                         n_right=found.n_right, segments=segments, centre=found.centre, n_centre=found.n_centre)
 
 
 def _average(slopes: np.ndarray, intercepts: np.ndarray, weights: np.ndarray | None, mask: np.ndarray) -> Line | None:
