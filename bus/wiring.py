@@ -65,9 +65,10 @@ PIPELINE: tuple[ProcessSpec, ...] = (
                 "lanepilot.stages.preprocess.step:PreprocessStep", "preprocess",
                 (("pack_edges", "bus.pack_edges"),)),
     ProcessSpec("hough", "lanepilot.stages.hough", ("B",), (EDGES,), (LANES,),
-                "lanepilot.stages.hough.step:HoughStep", "hough"),
+                "lanepilot.stages.hough.step:HoughStep", "hough",
+                (("lane_model", "lanes.model"), ("centre_offset", "lanes.centre_offset"))),
     ProcessSpec("tracking", "lanepilot.stages.tracking", ("B",), (LANES,), (STEERING,),
-                "lanepilot.stages.tracking.step:TrackingStep", "tracking"),
+                "lanepilot.stages.tracking.step:TrackingStep", "tracking", (("centre_offset", "lanes.centre_offset"),)),
     ProcessSpec("serial", "lanepilot.stages.serial.node", ("B",), (STEERING, CONTROL), (DECISIONS, TELEMETRY),
                 params="pid"),
 )

@@ -72,3 +72,14 @@ def test_the_pair_model_finds_no_lane_in_a_centre_line_frame() -> None:
     """The default model looks for a pair: one line down the middle is no lane, so the car stays stopped."""
     run = _run(_config(), 20)
     assert all(s.stop and s.model == 0 and s.centre_slope is None for _, s in run)
+
+
+def test_the_stage_processes_get_the_lane_model_and_offset_from_the_config() -> None:
+    """The stage shells build their steps from the wiring table: ``[lanes]`` must reach hough and tracking."""
+    from lanepilot.bus.wiring import BY_NAME
+
+    config = _config("lanes.model=centre", "lanes.centre_offset=0.1")
+    hough = BY_NAME["hough"].build_step(config)
+    tracking = BY_NAME["tracking"].build_step(config)
+    assert hough.lane_model == "centre" and hough.centre_offset == 0.1
+    assert tracking.centre_offset == 0.1
