@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import cv2
 import numpy as np
 import pytest
@@ -101,15 +99,3 @@ def test_a_piece_of_tape_the_frame_cuts_is_kept_where_a_spot_like_it_is_dropped(
     edges = contrast_lines(image[120:], 120, HEIGHT, PARAMS)
     ys, xs = np.nonzero(edges)
     assert xs.size > 0 and np.all(xs < 40), sorted(set(xs.tolist()))
-
-
-def test_a_soft_reflection_as_wide_as_tape_is_not_a_line_where_sharp_tape_is() -> None:
-    """A light's streak in a glossy floor fades out over many pixels; tape steps within two or three."""
-    image = _floor((90, 90, 90)).astype(np.float32)
-    x = np.arange(WIDTH, dtype=np.float32)
-    image += (150.0 * np.exp(-0.5 * ((x - 80.0) / 6.0) ** 2))[None, :, None]  # a soft glow, ~14 px at half height
-    image = np.clip(image, 0, 255).astype(np.uint8)
-    image = _vertical_tape(image, 220, 16, (230, 230, 230))
-    found = _columns_found(image, dataclasses.replace(PARAMS, contrast_edge_share=0.65))
-    assert len(found) == 1 and abs(int(found[0]) - 220) <= 1, found
-    assert len(_columns_found(image)) == 2  # with the edge test off, the glow is a line too

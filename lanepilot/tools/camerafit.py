@@ -114,16 +114,14 @@ class CameraFit:
 
 
 def _features(config: AppConfig, image: np.ndarray) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """The thinned feature map (with room for a wide tape, only pieces the frame does not cut, and
-    soft edges kept: a far tape's are blurred), the
+    """The thinned feature map (with room for a wide tape, and only pieces the frame does not cut), the
     colour mask (colour features) and the image the tape's runs are read from: grey, or Lab for the
     ``contrast`` map (tape of any colour)."""
     from lanepilot.stages.preprocess import core
 
     params = dataclasses.replace(
         config.preprocess, roi_top_width_fraction=1.0, roi_bottom_width_fraction=1.0,
-        line_max_width_px=max(config.preprocess.line_max_width_px, image.shape[1] // 6), contrast_keep_cut=False,
-        contrast_edge_share=0.0)
+        line_max_width_px=max(config.preprocess.line_max_width_px, image.shape[1] // 6), contrast_keep_cut=False)
     edges = core.Preprocessor(params)(image)
     colour = image if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
     if params.features == "contrast":

@@ -12,8 +12,7 @@ to nothing at the horizon (``horizon_fraction`` of the height; below 0, no persp
 looks ``reach = 0.75 w(y) + 1`` pixels to either side, so the middle half of the tape passes and the
 grout line or crack a fraction of a tape wide is left out by the run width. Columns are searched the
 same way, for tape that runs across the frame in a turn. Round parts of the map no longer than two
-tape widths are dropped: a ceiling light mirrored in the floor. And tape has edges: a run whose edges
-do not each step by ``contrast_edge_share`` of its contrast within three pixels is a reflection fading out. Pure
+tape widths are dropped: a ceiling light mirrored in the floor. Pure
 numpy/OpenCV on the ROI's rows.
 """
 
@@ -110,21 +109,7 @@ def _not_glare(mask: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> n
     return mask & ~drop[labels]
 
 
-def _sharp(lab: np.ndarray, line: np.ndarray, starts: np.ndarray, ends: np.ndarray, share: float) -> np.ndarray:
-    """Per run: both edges step, within three pixels, by ``share`` of the run's contrast with the floor
-    just outside it. Tape has edges; a light's reflection in a glossy floor fades out."""
-    n = lab.shape[1]
-    img = lab.astype(np.int16)
-    out_l, in_l = img[line, np.clip(starts - 2, 0, n - 1)], img[line, np.clip(starts + 1, 0, n - 1)]
-    out_r, in_r = img[line, np.clip(ends + 1, 0, n - 1)], img[line, np.clip(ends - 2, 0, n - 1)]
-    centre = img[line, (starts + ends - 1) // 2]
-    edge = np.minimum(np.abs(out_l - in_l).sum(axis=1), np.abs(out_r - in_r).sum(axis=1))
-    core = np.abs(2 * centre - out_l - out_r).sum(axis=1) / 2
-    return edge >= share * core
-
-
-def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int,
-                 lab: np.ndarray | None = None, edge_share: float = 0.0) -> np.ndarray:
+def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int) -> np.ndarray:
     """Centres of the runs of ``mask`` along ``axis`` (1: rows, 0: columns) whose length lies in
     [low, high] of the image row the run starts on; runs the map's border cuts are left out."""
     m = mask if axis == 1 else mask.T
@@ -137,8 +122,6 @@ def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int,
     run = ends - starts
     row = line_of_start if axis == 1 else starts
     keep = (run >= low[row]) & (run <= high[row]) & (starts > 0) & (ends < length)
-    if lab is not None and edge_share > 0 and keep.any():
-        keep &= _sharp(lab if axis == 1 else lab.transpose(1, 0, 2), line_of_start, starts, ends, edge_share)
     out = np.zeros((lines, length), np.uint8)
     out[line_of_start[keep], (starts[keep] + ends[keep] - 1) // 2] = 255
     return out if axis == 1 else out.T
@@ -165,8 +148,6 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
     along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
     high = MAX_WIDTH_SHARE * widths + 1
-    share = params.contrast_edge_share
-    lines = _run_centres(across, low, high, axis=1, lab=lab, edge_share=share)
-    lines |= _run_centres(along, np.maximum(params.line_min_width_px, ALONG_MIN_SHARE * widths), high, axis=0, lab=lab,
-                            edge_share=share)
+    lines = _run_centres(across, low, high, axis=1)
+    lines |= _run_centres(along, np.maximum(params.line_min_width_px, ALONG_MIN_SHARE * widths), high, axis=0)
     return lines

@@ -73,7 +73,6 @@ class PreprocessParams:
     dot_max_px: int = 4  # ours: tallest such marker, in rows at the working size
     contrast_min_distance: float = 18.0  # ours ("contrast"): Lab L1 distance from the floor on both sides
     contrast_keep_cut: bool = True  # ours ("contrast"): a short piece the frame cuts is tape, not a spot
-    contrast_edge_share: float = 0.0  # ours ("contrast"): a run's edges step by this share of its contrast; 0 = off
     horizon_fraction: float = -1.0  # ours ("contrast"): where tape narrows to nothing; < 0 = one width for all rows
 
     def __post_init__(self) -> None:
@@ -108,8 +107,6 @@ class PreprocessParams:
             raise ValueError("ridge_min_delta must be in [0, 255] and ridge_contrast >= 0")
         if self.color_min_distance < 0 or self.color_darker < 0:
             raise ValueError("color_min_distance and color_darker must be >= 0")
-        if not 0.0 <= self.contrast_edge_share <= 1.0:
-            raise ValueError(f"contrast_edge_share must be within 0..1, got {self.contrast_edge_share}")
         if self.contrast_min_distance <= 0:
             raise ValueError(f"contrast_min_distance must be > 0, got {self.contrast_min_distance}")
         if self.horizon_fraction >= self.roi_top_fraction:
