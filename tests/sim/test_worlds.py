@@ -205,7 +205,8 @@ def test_bad_world_data_names_the_file_and_key(data: dict, needle: str) -> None:
 
 
 def test_unknown_and_broken_world_files_say_so(tmp_path: Path) -> None:
-    with pytest.raises(WorldError, match="unknown world 'marble'; built-in worlds: carpet, duckietown, hall, studio, tiles, wood"):
+    known = "carpet, duckietown, hall, studio, tiles, wood"
+    with pytest.raises(WorldError, match=f"unknown world 'marble'; built-in worlds: {known}"):
         worldfile.load("marble")
     with pytest.raises(WorldError, match="missing.toml: world file not found"):
         worldfile.load(str(tmp_path / "missing.toml"))
