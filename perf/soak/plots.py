@@ -1,4 +1,5 @@
-"""``soak.png``: memory, latency, open files and threads over the run, and each fault's stop and resume.
+"""``soak.png``: memory, latency, open files and threads over the run (with the other work beside it),
+and each fault's stop and resume.
 
 matplotlib is imported here only, when the figure is drawn.
 """
@@ -43,6 +44,12 @@ def plot_soak(run: SoakRun, verdict: Verdict, path: Path) -> Path:
              label="CPU per frame, all processes")
     cpu.set_ylabel("CPU (ms per frame)")
     cpu.legend(fontsize=8, loc="upper right")
+    if any(b.other_cpu_pct is not None for b in verdict.bins):
+        counts_other = counts.twinx()
+        counts_other.plot(centres, [b.other_cpu_pct for b in verdict.bins], color="tab:red", marker=".",
+                          label="other work on the machine")
+        counts_other.set_ylabel("other work (% of a core)")
+        counts_other.legend(fontsize=8, loc="lower right")
     counts.plot(t, [sum(p.fds for p in r.processes.values()) for r in readings], label="open files, all processes")
     counts.plot(t, [sum(p.threads for p in r.processes.values()) for r in readings], label="threads, all processes")
     counts.legend(fontsize=8)

@@ -3,12 +3,8 @@
 The lockstep grid, per world: every track at 6 fps in full, again with 2 frames of extra latency, and
 at 30 fps one lap of each loop. The real-time cases: each world's hardest track at 6 and 30 fps on the
 wall clock, where the serial stage runs with the car's own keepalive and staleness rule (the runner
-keeps the config's ``serial`` timing in real time; only lockstep shortens the keepalive).
-
-Stale stops in real time are read from the run's frame records, since the world counts only the
-lockstep ones it drops: a stretch of frames with the motors off after the car started, with no stop
-from tracking in or just before it (``PIPELINE_STOP_WINDOW``) and no firmware watchdog trip, is the
-serial stage's stale-input stop (the only other way a stop value reaches an armed car in the sim).
+keeps the config's ``serial`` timing in real time; only lockstep shortens the keepalive). Stale
+stops are read from the run's frame records (``stops``).
 """
 
 from __future__ import annotations
@@ -23,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .settings import Settings
+from .stops import SIM_STALL_PERIODS, Stops, classify_stops, sim_stalls
 from .verdict import BenchResult, Check, Row, at_least, equal
 from .worlds import DEFAULT_WORLD, hardest_track, world_names, world_params
 
@@ -44,10 +41,6 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 BOTH_LANES_PCT = 90.0
-PIPELINE_STOP_WINDOW = 5
-"""Frames before a motors-off stretch in which a stop from tracking explains it (the pipeline's latency)."""
-SIM_STALL_PERIODS = 3.0
-"""Frames further apart than this many periods: the world was late (the serial stage's stale rule)."""
 GRID_COLUMNS = ("world", "track", "case", "completed", "departures", "both lanes measured",
                 "both in view, ideal lap", "max offset cm", "frames", "wall s")
 REALTIME_COLUMNS = ("world", "track", "case", "completed", "departures", "stale stops", "stops after a sim stall",
@@ -113,59 +106,6 @@ def realtime_cases(worlds: Sequence[str], tracks: Sequence[str], quick: bool) ->
         return [Case(worlds[0], tracks[0], 6.0, clock="realtime", laps=1)]
     return [Case(world, hardest_track(world, tracks), fps, clock="realtime") for world in worlds
             for fps in (6.0, 30.0)]
-
-
-@dataclass(frozen=True)
-class Stops:
-    """The motors-off stretches of a run after the car started, by cause."""
-
-    tracking: int = 0
-    """Tracking's own stop (lanes lost): a stop value decided for a frame in or just before it."""
-    watchdog: int = 0
-    """The firmware's watchdog: a trip during the stretch."""
-    after_sim_stall: int = 0
-    """Unexplained, right after the world itself was late with a frame (a loaded machine)."""
-    stale: int = 0
-    """Unexplained otherwise: the serial stage's stale-input stop while the camera delivered."""
-
-    def as_dict(self) -> dict[str, int]:
-        return dataclasses.asdict(self)
-
-
-def classify_stops(records: Sequence[dict[str, Any]], period_s: float,
-                   window: int = PIPELINE_STOP_WINDOW) -> Stops:
-    """Count the motors-off stretches after the start by cause (``Stops``).
-
-    The world is late when two frames are more than ``SIM_STALL_PERIODS`` frame periods apart (the
-    serial stage's own staleness rule), within ``window`` frames before the stretch: its input then
-    went stale because the simulated camera stopped, not because the pipeline did."""
-    started = next((i for i, r in enumerate(records) if r.get("motors_on")), None)
-    counts = {"tracking": 0, "watchdog": 0, "after_sim_stall": 0, "stale": 0}
-    i = len(records) if started is None else started
-    while i < len(records):
-        if records[i].get("motors_on"):
-            i += 1
-            continue
-        end = i
-        while end < len(records) and not records[end].get("motors_on"):
-            end += 1
-        first = max(1, i - window)
-        if any(r.get("stop") or r.get("value") == 0 for r in records[first - 1:end]):
-            counts["tracking"] += 1
-        elif records[end - 1].get("watchdog_trips", 0) > records[i - 1].get("watchdog_trips", 0):
-            counts["watchdog"] += 1
-        elif any(records[j]["t_s"] - records[j - 1]["t_s"] > SIM_STALL_PERIODS * period_s for j in range(first, i + 1)):
-            counts["after_sim_stall"] += 1
-        else:
-            counts["stale"] += 1
-        i = end
-    return Stops(**counts)
-
-
-def sim_stalls(records: Sequence[dict[str, Any]], period_s: float) -> int:
-    """Frames the world rendered more than ``SIM_STALL_PERIODS`` periods after the one before."""
-    return sum(1 for a, b in zip(records, records[1:], strict=False)
-               if b["t_s"] - a["t_s"] > SIM_STALL_PERIODS * period_s)
 
 
 def both_lanes_pct(summary: dict[str, Any]) -> float | None:
