@@ -23,6 +23,7 @@ from lanepilot.base.config import AppConfig
 from lanepilot.launch.launcher import Launcher, run_dir
 from lanepilot.launch.recorder import recording_of
 from lanepilot.sim.firmware import Firmware, host_library
+from lanepilot.sim.lanewidth import centre_edge_lane_range
 from lanepilot.sim.loop import Outcome, RenderHook, SimShell
 from lanepilot.sim.options import LOCKSTEP_KEEPALIVE_MS, SimOptions
 from lanepilot.sim.pty import WorldPty
@@ -79,6 +80,7 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
     if base.lanes.model != track.lane_model:
         log.warning("%s is painted for lane model %r, the pipeline runs %r: expect departures", track.name,
                     track.lane_model, base.lanes.model)
+    base = _with_track_lane_width(track, options, base)
     lib = host_library()
     link = run_dir(base.vehicle) / f"sim-uart-{os.getpid()}"
     config = pipeline_config(base, options, link, router)
@@ -123,6 +125,16 @@ def run_track(track: Track, options: SimOptions, base: AppConfig, out_dir: Path 
     firmware.close()
     summary = write_outputs(out_dir, track, options, config, shell.outcome, world, counters)
     return RunResult(track, options, shell.outcome, summary, out_dir, code)
+
+
+def _with_track_lane_width(track: Track, options: SimOptions, base: AppConfig) -> AppConfig:
+    """A centre+edge road's lane width, measured on its geometry as calibration would (``sim.lanewidth``)."""
+    lane = centre_edge_lane_range(track, options.world)
+    if lane is None or base.lanes.model != "centre+edge":
+        return base
+    log.info("%s: lane width %.3f-%.3f of the width at the bottom row, measured on the track (the camera "
+             "profile's %.3f-%.3f is a pair of tapes')", track.name, *lane, *base.hough.lane_width_range)
+    return dataclasses.replace(base, hough=dataclasses.replace(base.hough, lane_width_range=lane))
 
 
 def _roi_top(config: AppConfig) -> int:
