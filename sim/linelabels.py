@@ -17,10 +17,8 @@ Pure: a placed world in, points out; nothing here renders or writes.
 
 from __future__ import annotations
 
-import numpy as np
-
 from .camera import View
-from .world import World
+from .world import World, first_crossing
 
 ROW_FRACTIONS = tuple(round(0.95 - 0.05 * i, 2) for i in range(9))
 """Rows labelled, as fractions of the height, nearest (lowest) first: 0.95 .. 0.55, inside the ROI
@@ -52,7 +50,7 @@ def line_points(world: World, offset_m: float, rows: tuple[int, ...]) -> list[li
     points: list[list[float]] = []
     last = -1.0
     for row in rows:
-        hit = _first_crossing(uv, depth, row)
+        hit = first_crossing(uv, depth, row)
         if hit is None or hit[1] <= last or not 0.0 <= hit[0] < width:
             if points:
                 break
@@ -60,18 +58,6 @@ def line_points(world: World, offset_m: float, rows: tuple[int, ...]) -> list[li
         points.append([round(hit[0], 2), float(row)])
         last = hit[1]
     return points
-
-
-def _first_crossing(uv: np.ndarray, depth: np.ndarray, row: float) -> tuple[float, float] | None:
-    """(x, position along the polyline in samples) where it first crosses ``row`` in front of the camera."""
-    v = uv[:, 1] - row
-    ok = (depth[:-1] > 0.05) & (depth[1:] > 0.05) & (v[:-1] * v[1:] <= 0) & (v[:-1] != v[1:])
-    hits = np.flatnonzero(ok)
-    if not len(hits):
-        return None
-    i = int(hits[0])
-    t = -v[i] / (v[i + 1] - v[i])
-    return float(uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])), i + float(t)
 
 
 def frame_labels(world: World, rows: tuple[int, ...] | None = None) -> dict[str, list[list[float]]]:

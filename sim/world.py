@@ -284,6 +284,12 @@ class World:
 
 def _crossing(uv: np.ndarray, depth: np.ndarray, row: float) -> float | None:
     """x where a projected polyline (ordered away from the camera) first crosses image row ``row``."""
+    hit = first_crossing(uv, depth, row)
+    return None if hit is None else hit[0]
+
+
+def first_crossing(uv: np.ndarray, depth: np.ndarray, row: float) -> tuple[float, float] | None:
+    """(x, position in samples) where a projected polyline first crosses ``row`` in front of the camera."""
     v = uv[:, 1] - row
     ok = (depth[:-1] > 0.05) & (depth[1:] > 0.05) & (v[:-1] * v[1:] <= 0) & (v[:-1] != v[1:])
     hits = np.flatnonzero(ok)
@@ -291,4 +297,4 @@ def _crossing(uv: np.ndarray, depth: np.ndarray, row: float) -> float | None:
         return None
     i = int(hits[0])
     t = -v[i] / (v[i + 1] - v[i])
-    return float(uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0]))
+    return float(uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])), i + float(t)
