@@ -99,9 +99,13 @@ def test_record_command_splits_and_caps_disk_use(tmp_path: Path) -> None:
         run.stop()
         run.close()
     parts = sorted(tmp_path.glob("long-*.mcap"))
-    assert len(parts) >= 3, parts
-    assert not (tmp_path / "long-000.mcap").exists(), "the oldest part must be deleted to stay under --max-size"
-    assert sum(p.stat().st_size for p in parts) <= 3 * 2**20 + 2 * 2**20
+    indices = [int(p.stem.split("-")[1]) for p in parts]
+    assert len(parts) >= 2 and indices[0] > 0, "split into parts, and the oldest deleted to stay under --max-size"
+    assert indices == list(range(indices[0], indices[0] + len(parts))), "only the newest parts are kept"
+    kept = sum(p.stat().st_size for p in parts)
+    # A part is deleted only while the total is over 3 MiB, and a deleted part held at most about 1 MiB,
+    # so what is kept is over 3 - 1 MiB less a part's closing slack, and never much over the cap.
+    assert 1.5 * 2**20 < kept <= 3 * 2**20 + 2**20, kept
     frames = 0
     for part in parts:
         records = list(read_messages([part]))
