@@ -112,19 +112,29 @@ def watch_stats(session: zenoh.Session, vehicle: str, callback: Callable[[zenoh.
 
 
 class Publisher:
-    """Publishes one topic with its table policy, stamping publish time and this stage's slot."""
+    """Publishes one topic with its table policy, stamping publish time and this stage's slot.
 
-    def __init__(self, session: zenoh.Session, vehicle: str, topic: Topic, stage: str | None) -> None:
+    ``on_demand`` publishes only while a subscriber matches (Zenoh's matching status, about 2 us to
+    read): a per-frame report nobody reads then costs neither its encoding nor a message's floor.
+    """
+
+    def __init__(self, session: zenoh.Session, vehicle: str, topic: Topic, stage: str | None,
+                 on_demand: bool = False) -> None:
         self.topic = topic
         self.published = 0
+        self.unheard = 0
         self.bytes_published = 0
         self._stage = stage
+        self._on_demand = on_demand
         self._pub = declare_publisher(session, vehicle, topic)
 
     def put(self, msg: Message) -> int:
-        """Encode and send; returns the publish time in monotonic ns."""
+        """Encode and send (unless on demand and unheard); returns the publish time in monotonic ns."""
         now = time.monotonic_ns()
         msg.header.stamp(self._stage, now)
+        if self._on_demand and not self._pub.matching_status.matching:
+            self.unheard += 1
+            return now
         payload = msg.encode()
         self._pub.put(payload)
         self.published += 1
@@ -158,8 +168,8 @@ class StageNode:
         self._subs.append(sub)
         return sub
 
-    def publisher(self, topic: Topic) -> Publisher:
-        pub = Publisher(self.session, self.vehicle, topic, self.stage)
+    def publisher(self, topic: Topic, on_demand: bool = False) -> Publisher:
+        pub = Publisher(self.session, self.vehicle, topic, self.stage, on_demand)
         self._pubs.append(pub)
         return pub
 
@@ -178,6 +188,7 @@ class StageNode:
             "overwritten": {s.topic.name: s.overwritten for s in self._subs},
             "published": {p.topic.name: p.published for p in self._pubs},
             "bytes": {p.topic.name: p.bytes_published for p in self._pubs},
+            "unheard": {p.topic.name: p.unheard for p in self._pubs if p.unheard},
             **self.counters,
         }
         if self._stats_extra is not None:

@@ -72,6 +72,8 @@ class SerialConfig:
     """...nor later (and this while the rate is still unknown)."""
     armed: bool = False
     """A real port starts disarmed unless this (or --armed) says otherwise; the virtual one is armed."""
+    trace: str = ""
+    """A file the serial stage appends each frame's trace line to (``lanepilot run --trace`` sets it)."""
 
     def __post_init__(self) -> None:
         if self.stale_periods <= 0:

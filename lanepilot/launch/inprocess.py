@@ -20,9 +20,9 @@ from lanepilot.base.lifecycle import StopFlag
 from lanepilot.base.messages import DECISION_REASONS
 from lanepilot.bus.wiring import TRANSFORMS
 from lanepilot.launch.launcher import run_dir
-from lanepilot.launch.monitor import trace_record
 from lanepilot.launch.vserial import VirtualSerialPort
 from lanepilot.stages.capture.step import open_configured, paced_frames
+from lanepilot.stages.serial.report import trace_record
 from lanepilot.stages.serial.stage import SerialStage, paced_fps
 from lanepilot.stages.serial.ticker import SerialTicker
 

@@ -64,7 +64,6 @@ class Launcher:
     def __init__(self, config: AppConfig, board: str = "single", trace: Path | None = None,
                  status: bool = True, companions: frozenset[str] = frozenset()) -> None:
         self.board = board
-        self.trace = trace
         # Liveliness names of companions (a recorder) that must be up before the source starts.
         self.companions = companions
         self.status = status
@@ -77,6 +76,9 @@ class Launcher:
                 config, serial=dataclasses.replace(config.serial, port=self.vport.path, armed=True,
                                                    ready_timeout_s=0.0))
             log.info("virtual serial port %s (%s)", self.vport.path, self.vport.device)
+        if trace is not None and any(s.name == "serial" for s in specs):
+            trace.write_text("")
+            config = dataclasses.replace(config, serial=dataclasses.replace(config.serial, trace=str(trace.resolve())))
         self.config = config
         self.guard = (SerialGuard(config.serial.port, config.serial.protocol, config.serial.keepalive_ms / 1000)
                       if any(s.name == "serial" for s in specs) else None)
@@ -101,7 +103,7 @@ class Launcher:
         self._spawn(self.hub)
         try:
             with open_stage_session(self.config.bus) as session:
-                monitor = RunMonitor(session, self.config.vehicle, self.trace)
+                monitor = RunMonitor(session, self.config.vehicle)
                 latch = (ControlLatch(session, self.config.vehicle, self.config.serial.armed)
                          if any(m.spec.name == "serial" for m in self.stages) else None)
                 try:

@@ -1,7 +1,7 @@
 """Serial stage process: tracking's steering -> framed (or paper) bytes on the UART.
 
 It writes a stop on every way out: end of loop, signal, exception. Each steering message gets a
-published decision (sent or suppressed), so every frame has an end-to-end latency. Before its first
+decision (sent or suppressed), so every frame has an end-to-end latency (``report``). Before its first
 byte it takes over the launcher's latched arm / emergency-stop state (``restore``), so a restart
 never undoes ``lanepilot stop``.
 """
@@ -16,6 +16,7 @@ from lanepilot.base.messages import CONTROL_COMMANDS, Control, Steering
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import CONTROL, DECISIONS, STEERING, TELEMETRY
 from lanepilot.stages.paramserver import ParamServer
+from lanepilot.stages.serial.report import DecisionReport
 from lanepilot.stages.serial.restore import startup_command
 from lanepilot.stages.serial.stage import SerialStage, paced_fps
 from lanepilot.stages.shell import run_stage
@@ -34,11 +35,11 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     restored = startup_command(node.session, config.vehicle, LATCH_TIMEOUT_S)
     if restored is not None:
         stage.control(restored, "launcher latch")
-    decisions = node.publisher(DECISIONS)
+    report = DecisionReport(node.publisher(DECISIONS, on_demand=True), config.serial.trace)
     stage.configure(config.pid, None)
     params = ParamServer(node, config, lambda old, new: stage.configure(new, old), deferred=True,
                          refuse=stage.refuse_pid)
-    node.ready(stage.stats)
+    node.ready(lambda: {**stage.stats(), **report.stats()})
     log.info("serial stage up: %s protocol on %s, %s", config.serial.protocol, config.serial.port,
              "armed" if stage.core.armed else "DISARMED (lanepilot arm to drive)")
     try:
@@ -53,9 +54,10 @@ def serial_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
                 stage.tick()
                 continue
             steer: Steering = item[0]
-            decisions.put(stage.on_steering(steer))
+            report.add(steer, stage.on_steering(steer))
     finally:
         stage.close()
+        report.close()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,7 +48,7 @@ def test_recording_decodes_with_counts_and_order_of_the_run(recorded: tuple[Path
         ids = by_topic[topic]
         assert ids == sorted(set(ids)) and set(ids) <= set(by_topic["frames"]), topic
     assert by_topic["steering"] == by_topic["decisions"], "serial decides once per steering message"
-    assert len(by_topic["decisions"]) == len(run.trace_records()), "the launcher's monitor saw as many decisions"
+    assert len(by_topic["decisions"]) == len(run.trace_records()), "the trace holds a line per decision"
     decisions = {r.decode().header.frame_id: r.decode() for r in records if r.topic.name == "decisions"}
     for frame, decision in decisions.items():
         stamps = decision.header.stamps
