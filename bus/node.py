@@ -160,6 +160,8 @@ class StageNode:
         self._stats_pub = session.declare_publisher(stats_key(vehicle, stage),
                                                     congestion_control=zenoh.CongestionControl.DROP)
         self._stats_extra: Callable[[], dict[str, Any]] | None = None
+        self.up_ns = 0
+        """When the stage declared itself ready (monotonic ns): the launcher's start-up report reads it."""
         self._stop = threading.Event()
         self._stats_thread = threading.Thread(target=self._stats_loop, name="stats", daemon=True)
 
@@ -176,6 +178,7 @@ class StageNode:
     def ready(self, extra_stats: Callable[[], dict[str, Any]] | None = None) -> None:
         """Declare the liveliness token the launcher waits for, and start reporting stats."""
         self._stats_extra = extra_stats
+        self.up_ns = time.monotonic_ns()
         self._token = self.session.liveliness().declare_token(alive_key(self.vehicle, self.stage))
         self._stats_thread.start()
 
@@ -183,6 +186,7 @@ class StageNode:
         report: dict[str, Any] = {
             "stage": self.stage,
             "pid": os.getpid(),
+            "up_ns": self.up_ns,
             "decode_errors": dict(self.drops.counts),
             "received": {s.topic.name: s.received for s in self._subs},
             "overwritten": {s.topic.name: s.overwritten for s in self._subs},

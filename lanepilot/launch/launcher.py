@@ -29,7 +29,9 @@ from lanepilot.launch.control_latch import ControlLatch
 from lanepilot.launch.monitor import RunMonitor, StatusLine
 from lanepilot.launch.serialguard import SerialGuard
 from lanepilot.launch.shmjanitor import ShmJanitor
+from lanepilot.launch.startup import process_started_monotonic, startup_line
 from lanepilot.launch.vserial import VirtualSerialPort
+from lanepilot.stages.capture.gate import START_GATE_ENV
 from lanepilot.stages.shell import EXIT_STARTUP
 
 log = logging.getLogger("launcher")
@@ -56,6 +58,10 @@ class Managed:
     exit_codes: list[int] = field(default_factory=list)
 
 
+STARTUP_REPORT_S = 3.0
+"""The start-up line waits at most this long after the go for the stages' own ready times."""
+
+
 class LaunchError(RuntimeError):
     """The run cannot go on; the message is the one line the user sees."""
 
@@ -63,6 +69,9 @@ class LaunchError(RuntimeError):
 class Launcher:
     def __init__(self, config: AppConfig, board: str = "single", trace: Path | None = None,
                  status: bool = True, companions: frozenset[str] = frozenset()) -> None:
+        self.launched_at = process_started_monotonic()
+        self.first_spawn_at = self.launched_at
+        self.go_at: float | None = None
         self.board = board
         # Liveliness names of companions (a recorder) that must be up before the source starts.
         self.companions = companions
@@ -90,17 +99,24 @@ class Launcher:
         self.exit_code = 0
         self.janitor = ShmJanitor()
 
-    def _spawn(self, managed: Managed) -> None:
+    def _spawn(self, managed: Managed, gated: bool = False) -> None:
+        """Start one process; a ``gated`` source waits for ``_open_gate`` before its first frame."""
         cmd = [sys.executable, "-m", managed.spec.module, "--config-json", str(self.config_path)]
         env = {**os.environ, PARENT_ENV: str(os.getpid())}
-        managed.proc = subprocess.Popen(cmd, env=env, process_group=0)
+        if gated:
+            env[START_GATE_ENV] = "1"
+        managed.proc = subprocess.Popen(cmd, env=env, process_group=0,
+                                        stdin=subprocess.PIPE if gated else subprocess.DEVNULL)
         managed.started_at = time.monotonic()
         managed.restart_at = None
         log.debug("started %s pid %d", managed.spec.name, managed.proc.pid)
 
     def run(self) -> int:
         """Start everything, supervise until the source ends or a signal arrives, stop; exit code."""
+        self.first_spawn_at = time.monotonic()
         self._spawn(self.hub)
+        for managed in self.stages:
+            self._spawn(managed, gated=managed.spec.name == SOURCE)
         try:
             with open_stage_session(self.config.bus) as session:
                 monitor = RunMonitor(session, self.config.vehicle)
@@ -128,26 +144,38 @@ class Launcher:
         return self.exit_code
 
     def _start_stages(self, monitor: RunMonitor) -> None:
+        """Wait for the hub and every stage, all started at once, then let the source begin.
+
+        The hub, the stages and the launcher itself start together: a stage's session keeps trying
+        the hub's endpoint until it listens, so the critical path is the slowest stage's start-up
+        (tracking's scipy), not the sum of the hub's, the consumers' and the source's.
+        """
         missing = monitor.wait_alive({"hub"}, self.config.launcher.start_timeout_s)
         self._check_early_exit([self.hub])
         if missing:
             raise LaunchError(f"the Zenoh hub did not come up on {self.config.bus.router_endpoint}")
-        consumers = [m for m in self.stages if m.spec.name != SOURCE]
-        sources = [m for m in self.stages if m.spec.name == SOURCE]
-        for group in (consumers, sources):
-            for managed in group:
-                self._spawn(managed)
-            names = {m.spec.name for m in group} | (set(self.companions) if group is consumers else set())
-            deadline = time.monotonic() + self.config.launcher.start_timeout_s
-            while time.monotonic() < deadline and not self.stop_flag.is_set():
-                missing = monitor.wait_alive(names, 0.1)
-                self._check_early_exit(group)
-                if not missing:
-                    break
-            else:
-                if not self.stop_flag.is_set():
-                    raise LaunchError(f"stages did not come up: {', '.join(sorted(missing))}")
+        names = {m.spec.name for m in self.stages} | set(self.companions)
+        deadline = time.monotonic() + self.config.launcher.start_timeout_s
+        while time.monotonic() < deadline and not self.stop_flag.is_set():
+            missing = monitor.wait_alive(names, 0.1)
+            self._check_early_exit(self.stages)
+            if not missing:
+                break
+        else:
+            if not self.stop_flag.is_set():
+                raise LaunchError(f"stages did not come up: {', '.join(sorted(missing))}")
+        self._open_gate()
         log.info("all %d stages up (%s board)", len(self.stages), self.board)
+        self.go_at = time.monotonic()
+
+    def _open_gate(self) -> None:
+        for managed in self.stages:
+            if managed.spec.name == SOURCE and managed.proc is not None and managed.proc.stdin is not None:
+                try:
+                    managed.proc.stdin.write(b"go\n")
+                    managed.proc.stdin.close()
+                except OSError as error:
+                    log.debug("source gate: %s", error)
 
     def _check_early_exit(self, group: list[Managed]) -> None:
         for managed in group:
@@ -166,11 +194,28 @@ class Launcher:
                     return
             if self.guard is not None:
                 self.guard.watch(self._serial_pid(), now)
+            self._report_startup(monitor, now)
             if self.status and now >= next_status:
                 next_status = now + self.config.launcher.status_interval_s
                 port_value = self.vport.last_value if self.vport else None
                 log.info("%s", status.render(monitor.snapshot(), port_value))
         log.info("stopping on %s", signal.Signals(self.stop_flag.signal).name if self.stop_flag.signal else "request")
+
+    def _report_startup(self, monitor: RunMonitor, now: float) -> None:
+        """Once every stage's first stats report (with its own ready time) is in, or a few seconds
+        after the go: log the start-up's critical path."""
+        if self.go_at is None:
+            return
+        names = [m.spec.name for m in self.stages]
+        stats = monitor.snapshot()["stats"]
+        if not all(stats.get(name, {}).get("up_ns") for name in names) and now < self.go_at + STARTUP_REPORT_S:
+            return
+        up_at = {name: at for name, at in monitor.up_times().items() if name == "hub"}
+        for name in names:
+            up_ns = stats.get(name, {}).get("up_ns")
+            up_at[name] = up_ns / 1e9 if up_ns else monitor.up_times().get(name, now)
+        log.info("%s", startup_line(self.launched_at, self.first_spawn_at, up_at, self.go_at))
+        self.go_at = None
 
     def _reap(self, managed: Managed, now: float) -> bool:
         """Handle one process's exit; True when the whole run should end."""

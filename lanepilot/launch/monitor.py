@@ -27,6 +27,8 @@ class RunMonitor:
     def __init__(self, session: zenoh.Session, vehicle: str) -> None:
         self.vehicle = vehicle
         self.alive: set[str] = set()
+        self.up_at: dict[str, float] = {}
+        """Name -> monotonic time its liveliness token first appeared."""
         self.stats: dict[str, dict[str, Any]] = {}
         self.decisions = 0
         self.last_command: tuple[int, str] | None = None
@@ -41,9 +43,14 @@ class RunMonitor:
         with self._alive_changed:
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(name)
+                self.up_at.setdefault(name, time.monotonic())
             else:
                 self.alive.discard(name)
             self._alive_changed.notify_all()
+
+    def up_times(self) -> dict[str, float]:
+        with self._lock:
+            return dict(self.up_at)
 
     def wait_alive(self, names: set[str], timeout_s: float) -> set[str]:
         """Wait until all ``names`` hold liveliness tokens; returns those still missing."""
@@ -109,6 +116,15 @@ class RunMonitor:
             sub.undeclare()
 
 
+def dropped_frames(stats: dict[str, dict[str, Any]]) -> int:
+    """Frames a stage's inbox replaced before the stage took them, over every stage's last report.
+
+    Counted where they happen, so reports taken at different instants still add up (captured minus
+    decided would count the frames in flight, up to a report period's worth)."""
+    return sum(int(n) for report in stats.values() for n in (report.get("overwritten") or {}).values()
+               if isinstance(n, int))
+
+
 class StatusLine:
     """Builds the once-a-second line: fps per stage, position and command, frames dropped."""
 
@@ -123,7 +139,8 @@ class StatusLine:
             if stats is None:
                 parts.append(f"{stage} -")
                 continue
-            count = sum(stats.get("published", {}).values())
+            # A message nobody listened to (the serial stage's decisions) was still a frame handled.
+            count = sum(stats.get("published", {}).values()) + sum(stats.get("unheard", {}).values())
             at = stats["_at"]
             prev = self._last.get(stage)
             fps = (count - prev[1]) / (at - prev[0]) if prev and at > prev[0] else 0.0
@@ -136,9 +153,8 @@ class StatusLine:
             line += f" | cmd {last[0]:02d} ({last[1]})"
         if port_value is not None:
             line += f" wire {port_value:02d}"
-        captured = snapshot["stats"].get("capture", {}).get("published", {}).get("frames")
-        if captured is not None:
-            line += f" | dropped {max(0, captured - snapshot['decisions'])}"
+        if snapshot["stats"]:
+            line += f" | dropped {dropped_frames(snapshot['stats'])}"
         lat = snapshot["latency_ms"]
         if lat:
             line += f" | latency p50 {lat[len(lat) // 2]:.1f} ms"

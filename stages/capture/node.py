@@ -10,6 +10,7 @@ from lanepilot.base.lifecycle import StopFlag
 from lanepilot.bus.node import StageNode
 from lanepilot.bus.topics import DECISIONS, FRAMES, SIM_CAMERA
 from lanepilot.stages.capture.flow import InFlightWindow
+from lanepilot.stages.capture.gate import wait_for_go
 from lanepilot.stages.capture.luma import gray_on_bus
 from lanepilot.stages.capture.simsource import SIM_SOURCE, captured_frame
 from lanepilot.stages.capture.step import open_configured, paced_frames
@@ -27,9 +28,11 @@ def capture_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     frames = node.publisher(FRAMES)
     window = InFlightWindow(node.subscribe(DECISIONS)) if cfg.max_rate else None
     node.ready()
-    log.info("capturing %s at %s, %dx%d", cfg.source, "max rate" if cfg.max_rate else f"{rate:g} fps",
-             cfg.width, cfg.height)
     with source:
+        if not wait_for_go(stop):
+            return
+        log.info("capturing %s at %s, %dx%d", cfg.source, "max rate" if cfg.max_rate else f"{rate:g} fps",
+                 cfg.width, cfg.height)
         for frame in paced_frames(source, rate, cfg, stop, window, gray_on_bus(config)):
             frames.put(frame)
     node.publish_stats()
@@ -41,6 +44,8 @@ def sim_loop(config: AppConfig, node: StageNode, stop: StopFlag) -> None:
     camera = node.subscribe(SIM_CAMERA)
     frames = node.publisher(FRAMES)
     node.ready()
+    if not wait_for_go(stop):
+        return
     log.info("capturing the simulator's camera (%s) at %dx%d", SIM_CAMERA.suffix, cfg.width, cfg.height)
     count = 0
     while not stop.is_set():
