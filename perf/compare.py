@@ -22,12 +22,22 @@ def _ratio(a: float, b: float) -> float:
     return a / b if b > 0 else math.nan
 
 
-def startup(runs: Runs) -> dict[str, float | None]:
+def slowest_start(runs: Runs) -> tuple[str, float] | None:
+    """The process that came up last most often over the launches, and the median time it took."""
+    slowest = [max(m.startup_s.items(), key=lambda item: item[1]) for m in runs.values() if m.startup_s]
+    if not slowest:
+        return None
+    names = [name for name, _ in slowest]
+    return max(set(names), key=names.count), statistics.median(at for _, at in slowest)
+
+
+def startup(runs: Runs) -> dict[str, Any]:
     """Median over a configuration's launches (one per pacing)."""
     firsts = [m.first_command_s for m in runs.values()]
     lives = [m.live_s for m in runs.values() if m.live_s is not None]
     wires = [m.first_wire_s for m in runs.values() if m.first_wire_s is not None]
     return {
+        "slowest_start": slowest_start(runs),
         "first_command_s": statistics.median(firsts),
         "live_s": statistics.median(lives) if lives else None,
         "first_wire_s": statistics.median(wires) if wires else None,

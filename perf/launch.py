@@ -2,7 +2,8 @@
 
 The launcher's log carries two facts the suite needs: the moment all stages are live (the line
 ``all N stages up``, stamped here when it arrives, to the millisecond the log's own clock lacks) and
-the ``run summary`` line with the bytes per message on each topic and the frames captured.
+the ``run summary`` line with the bytes per message on each topic and the frames captured. A third,
+the ``start-up`` line, says when each process came up: the start-up's critical path.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ LIVE_LINE = re.compile(r"all \d+ stages up")
 SUMMARY_MARK = "run summary:"
 BYTES = re.compile(r"(\w+) (\d+) B/msg")
 CAPTURED = re.compile(r"frames captured (\d+)")
+STARTUP_MARK = "start-up:"
+UP = re.compile(r"([\w-]+) (\d+\.\d+)")
 TAIL_LINES = 40
 
 
@@ -53,6 +56,13 @@ def parse_summary(line: str) -> Summary:
     return summary
 
 
+def parse_startup(line: str) -> dict[str, float]:
+    """``start-up: first spawn 0.31 s; up: hub 0.55, ..., tracking 1.93 (...); source go ...``."""
+    _, _, after = line.partition("; up: ")
+    ups, _, _ = after.partition(" (")
+    return {name: float(at) for name, at in UP.findall(ups)}
+
+
 def run_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "lanepilot.cli", "run", "--quiet", *args]
 
@@ -66,6 +76,8 @@ class Launch:
         self.proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE, env=env)
         self.live_ns: int | None = None
+        self.startup_s: dict[str, float] = {}
+        """The launcher's start-up line: process -> seconds after the launch it came up."""
         self.summary = Summary()
         self.tail: collections.deque[str] = collections.deque(maxlen=TAIL_LINES)
         self._live = threading.Event()
@@ -88,6 +100,8 @@ class Launch:
                 self._live.set()
             if SUMMARY_MARK in line:
                 self.summary = parse_summary(line)
+            if STARTUP_MARK in line:
+                self.startup_s = parse_startup(line)
 
     def wait_live(self, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s

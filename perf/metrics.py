@@ -69,6 +69,8 @@ class RunMetrics:
     footprint_rss_mb: float | None = None
     """PSS and RSS totals of the same processes read with the footprint's page frames (``pss_total_mb``
     and ``rss_total_mb`` are the last readings of the steady part, a tick or more away from it)."""
+    startup_s: dict[str, float] = field(default_factory=dict)
+    """Process -> seconds from the launch to its being up: the start-up's critical path."""
     footprint_readings: list[list[float]] = field(default_factory=list)
     """Every footprint of the run, steady or not, as [PSS, footprint, RSS] in MB of the same processes
     (none before a stage process is up)."""
@@ -149,7 +151,7 @@ def measure(result: RunResult) -> RunMetrics:
         first_command_s=(min(decided_ns(r) for r in result.records) - start) / 1e9,
         first_wire_s=(result.first_wire_ns - start) / 1e9 if result.first_wire_ns else None,
         live_s=(result.live_ns - start) / 1e9 if result.live_ns else None,
-        steady_frames=len(steady), notes=notes,
+        steady_frames=len(steady), notes=notes, startup_s=dict(result.startup_s),
         footprint_mb=None if fp_kb is None else fp_kb / MB,
         footprint_pss_mb=None if fp_memory is None else fp_memory.pss_kb / MB,
         footprint_rss_mb=None if fp_memory is None else fp_memory.rss_kb / MB,

@@ -45,6 +45,8 @@ ROWS: list[tuple[str, Cell]] = [
                                                                 ".0f")),
     ("first command (s)", lambda r, d, s: _num(s.get("first_command_s"), ".2f")),
     ("all stages live (s)", lambda r, d, s: _num(s.get("live_s"), ".2f")),
+    ("  slowest to start (s)", lambda r, d, s: "-" if not s.get("slowest_start")
+     else f"{s['slowest_start'][0]} {s['slowest_start'][1]:.2f}"),
     ("drops 30 fps / 90 fps", lambda r, d, s: "-" if PACED_30 not in r or PACED_90 not in r
      else f"{r[PACED_30].drops} / {r[PACED_90].drops} of {r[PACED_90].frames_in}"),
 ]

@@ -49,6 +49,8 @@ class RunResult:
     samples: Samples
     boards: dict[str, int] = field(default_factory=dict)
     """Board -> launcher pid."""
+    startup_s: dict[str, float] = field(default_factory=dict)
+    """Process -> seconds from the launch to its being up (the launcher's start-up line)."""
 
 
 @dataclass
@@ -191,7 +193,8 @@ def _result(spec: RunSpec, launch: Launch, summary: Summary, records: list[dict[
     if summary.frames_captured is None:
         raise RunFailed(f"{spec.label}: no run summary in the log\n{launch.log_tail()}")
     return RunResult(spec, launch.started_ns, records, summary.frames_captured, summary.bytes_per_msg,
-                     launch.live_ns, port.first_byte_ns if port is not None else None, samples, boards)
+                     launch.live_ns, port.first_byte_ns if port is not None else None, samples, boards,
+                     launch.startup_s)
 
 
 def run(spec: RunSpec, folder: Path, lab: TwoBoardLab | None) -> RunResult:

@@ -38,3 +38,12 @@ def test_the_footprint_brings_the_memory_of_its_own_moment() -> None:
     assert (m.footprint_pss_mb, m.footprint_rss_mb) == (60, 120)  # six processes of 10 / 20 MB, at 12 s
     assert (m.pss_total_mb, m.rss_total_mb) == (180, 360)  # the last ordinary readings, at 15 s
     assert m.footprint_readings == [[180, 999, 360], [60, 90, 120], [30, 40, 60]], "every reading, as read"
+
+
+def test_the_suite_reads_the_launchers_startup_line() -> None:
+    from lanepilot.launch.startup import startup_line
+    from lanepilot.perf.launch import parse_startup
+
+    line = startup_line(5.0, 5.4, {"hub": 5.9, "hub-single": 5.9, "tracking": 7.25, "capture": 6.5}, 7.3)
+    assert parse_startup("12:00:01  lanepilot I " + line) == {"hub": 0.9, "hub-single": 0.9, "capture": 1.5,
+                                                              "tracking": 2.25}
