@@ -55,6 +55,11 @@ def _red_mask(image: np.ndarray) -> np.ndarray:
     return (r > 160) & (g < 90) & (b < 90)
 
 
+def _green_mask(image: np.ndarray) -> np.ndarray:
+    b, g, r = (image[..., i].astype(int) for i in range(3))
+    return (g > 140) & (r < 90) & (b < 90)
+
+
 def test_overlay_draws_the_averaged_lanes_in_red_where_they_are() -> None:
     image = np.full((240, 320, 3), 90, np.uint8)
     lanes = Lanes(width=320, height=240, roi_top=120, left_slope=-1.0, left_intercept=250.0, right_slope=1.0,
@@ -149,17 +154,18 @@ def test_web_view_in_chromium_shows_the_traced_lanes_and_a_slow_client_costs_no_
     canvas = shot[int(top):int(top + height), int(left):int(left + width)]
     frame = cv2.resize(canvas, (320, 240), interpolation=cv2.INTER_AREA)
     record = records[frame_id]
-    red = _red_mask(canvas)
+    # The trace holds tracking's lanes, drawn green; hough's averaged lane of the same frame is drawn red
+    # over them, so where the two agree the green line is under the red one.
+    drawn = _green_mask(canvas) | _red_mask(canvas)
     checked = 0
     for y in range(130, 236, 8):
-        xs = np.flatnonzero(red[y * SCALE + 1]) / SCALE
+        xs = np.flatnonzero(drawn[y * SCALE + 1]) / SCALE
         for side in ("left", "right"):
             expected = _lane_x(record.get(side), y)
             if expected is None or not 4 <= expected <= 316:
                 continue
-            near = xs[np.abs(xs - expected) <= 6]
-            assert near.size, f"frame {frame_id} row {y}: no red near the traced {side} lane x {expected:.1f}"
-            assert abs(near.mean() - expected) <= 4.0, (side, y, near.mean(), expected)
+            near = xs[np.abs(xs - expected) <= 2]
+            assert near.size, f"frame {frame_id} row {y}: no tracked lane drawn at the traced {side} x {expected:.1f}"
             checked += 1
     assert checked >= 12, f"only {checked} lane rows checked"
     assert frame.shape == (240, 320, 3)
