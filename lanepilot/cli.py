@@ -157,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     from lanepilot.tools.doctor import register as register_doctor
 
     register_doctor(sub)
-    from lanepilot.tools.calibrate import register as register_calibrate
+    from lanepilot.tools.calibratecli import register as register_calibrate
 
     register_calibrate(sub)
     from lanepilot.perf.cli import register as register_perf

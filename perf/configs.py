@@ -17,6 +17,10 @@ class Configuration:
     in_process: bool = False
     topology: str = "router"
     two_board: bool = False
+    hog: bool = False
+    """A busy process on each of the run's cores, at the normal priority, for the whole run."""
+    scheduling: bool = True
+    """The stages' nice values of ``[scheduling]``; off, every process runs at nice 0 like the hog."""
 
     @property
     def hops(self) -> int:
@@ -44,6 +48,10 @@ CONFIGURATIONS: dict[str, Configuration] = {c.name: c for c in (
     Configuration("peer", "five stage processes in a Zenoh peer mesh (--topology peer)", topology="peer"),
     Configuration("two-board", "board A (capture, preprocess) and board B in network namespaces, "
                   "routers linked by mutual TLS", two_board=True),
+    Configuration("peer+hog", "the peer mesh beside a busy process on each core, with the stages' nice values",
+                  topology="peer", hog=True),
+    Configuration("peer+hog-nosched", "the same without them: the stages at the hog's priority",
+                  topology="peer", hog=True, scheduling=False),
 )}
 
 FLOOR_SIZES: tuple[int, ...] = (200, 76_800)

@@ -19,6 +19,7 @@ from typing import Any
 
 from lanepilot.deploy.certs import ca_file, make_certs, role_files
 from lanepilot.perf.configs import RunSpec
+from lanepilot.perf.hog import cpu_list, hogs
 from lanepilot.perf.launch import Launch, Summary, run_command
 from lanepilot.perf.netns import Host, Lab
 from lanepilot.perf.sampler import Sampler, Samples
@@ -132,14 +133,17 @@ def run_single(spec: RunSpec, folder: Path) -> RunResult:
     trace = folder / "trace.jsonl"
     config = spec.configuration
     mode = ["--in-process"] if config.in_process else ["--topology", config.topology]
+    if not config.scheduling:
+        mode += ["--set", "scheduling.nice=0", "--set", "scheduling.serial_nice=0"]
     argv = run_command("--vehicle", f"perf{uuid.uuid4().hex[:8]}", "--router", f"tcp/127.0.0.1:{free_port()}",
                        "--trace", str(trace), *_source_flags(spec), *mode)
     port = DrainedPty()
     sampler = Sampler(spec.footprint_s)
     try:
-        launch = Launch(_pinned(spec.cpus, [*argv, *_serial_flags(port)]), folder)
-        sampler.watch("single", launch.pid)
-        _finish(launch, spec, "lanepilot run")
+        with hogs(len(cpu_list(spec.cpus)) if config.hog else 0, spec.cpus):
+            launch = Launch(_pinned(spec.cpus, [*argv, *_serial_flags(port)]), folder)
+            sampler.watch("single", launch.pid)
+            _finish(launch, spec, "lanepilot run")
     finally:
         samples = sampler.close()
         port.close()

@@ -22,8 +22,6 @@ import struct
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, TypeVar
 
-import numpy as np
-
 MAGIC = b"LP"
 SCHEMA_VERSION = 1
 
@@ -167,11 +165,15 @@ def _from_wire(value: Any, fmt: str) -> Any:
 
 def _blob_view(value: Any) -> bytes | bytearray | memoryview:
     """The blob's bytes without a copy: an array (a frame's pixels) is joined into the payload straight
-    from its own memory instead of through ``tobytes()``, which would copy 230 KB a frame once more."""
-    if isinstance(value, np.ndarray):
-        if value.size == 0:
-            return b""
-        return memoryview(np.ascontiguousarray(value)).cast("B")
+    from its own memory (its buffer) instead of through ``tobytes()``, which would copy 230 KB a frame
+    once more. Read through the buffer protocol, so the codec needs no numpy: the hub, the serial stage
+    and the launcher, which carry no arrays, never import it (about 14 MB of memory a process)."""
     if isinstance(value, bytes | bytearray | memoryview):
         return value
-    return bytes(value)
+    view = memoryview(value)
+    if view.nbytes == 0:
+        return b""
+    try:
+        return view.cast("B")
+    except TypeError:  # not C-contiguous, or a format cast cannot read: copy it in C order
+        return view.tobytes()

@@ -9,9 +9,7 @@ the layouts a type had before, for old recordings) and never the codec.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from lanepilot.base.codec import DecodeError, FieldSpec, Message, MessageSpec
 from lanepilot.base.layouts import (
@@ -28,14 +26,16 @@ from lanepilot.base.layouts import (
 )
 from lanepilot.base.schema.lanes import LANE_MODELS
 
+if TYPE_CHECKING:
+    import numpy as np
+
 _LanesV1 = LanesV1
 """The version 1 layout of ``Lanes`` under the name recordings' readers and tests know it by."""
 
 
 def _blob_bytes(value: Any) -> bytes:
-    if isinstance(value, np.ndarray):
-        return value.tobytes()
-    return bytes(value)
+    """An array's or a buffer's bytes, in C order."""
+    return value if isinstance(value, bytes) else memoryview(value).tobytes()
 
 
 @dataclass
@@ -61,6 +61,8 @@ class Frame(Message):
             raise DecodeError(f"Frame: {len(self.pixels)} pixel bytes for {self.width}x{self.height}x{self.channels}")
 
     def image(self) -> np.ndarray:
+        import numpy as np  # only the stages that read pixels load numpy (see codec._blob_view)
+
         shape = (self.height, self.width) if self.channels == 1 else (self.height, self.width, self.channels)
         return np.frombuffer(self.pixels, dtype=np.uint8).reshape(shape)
 
@@ -97,11 +99,15 @@ class Edges(Message):
 
     @classmethod
     def pack(cls, edges: np.ndarray, encoding: int, **kwargs: Any) -> Edges:
+        import numpy as np
+
         height, width = edges.shape
         data = edges if encoding == EDGES_RAW else np.packbits(edges > 0)
         return cls(width=width, height=height, encoding=encoding, data=_blob_bytes(data), **kwargs)
 
     def image(self) -> np.ndarray:
+        import numpy as np
+
         if self.encoding == EDGES_RAW:
             return np.frombuffer(self.data, dtype=np.uint8).reshape(self.height, self.width)
         bits = np.unpackbits(np.frombuffer(self.data, dtype=np.uint8), count=self.width * self.height)

@@ -9,12 +9,10 @@ dashcam's ring), without it recording stops at the cap. See ``recording`` for th
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import logging
 import queue
-import re
 import socket
 import threading
 import time
@@ -43,44 +41,14 @@ from lanepilot.launch.recording import (
     to_record,
     topic_for_key,
 )
+from lanepilot.launch.recordopts import COMPRESSION_NAMES, Split
 
 log = logging.getLogger("record")
 
-NOT_RECORDED = frozenset({"view"})
-"""Recorded only when asked for (``--topics``): subscribing would make the view render for nobody."""
 PREVIEW_QUALITY = 80
 QUEUE_DEPTH = 600
 """About 20 s of stats or 2 s of every topic at 30 Hz: a stall of the disk, not of the recorder."""
-COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-_SIZE = re.compile(r"^(\d+(?:\.\d+)?)\s*([kmg]i?b?|b)?$", re.IGNORECASE)
-_DURATION = re.compile(r"^(\d+(?:\.\d+)?)\s*(s|min|h)$", re.IGNORECASE)
-
-
-def parse_size(text: str) -> int:
-    """``500M``, ``2G``, ``64k`` or plain bytes; K/M/G are powers of 1024."""
-    match = _SIZE.match(text.strip())
-    if not match:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a size such as 500M or 2G")
-    unit = (match.group(2) or "b")[0].lower()
-    return int(float(match.group(1)) * {"b": 1, "k": 1 << 10, "m": 1 << 20, "g": 1 << 30}[unit])
-
-
-@dataclass(frozen=True)
-class Split:
-    bytes: int = 0
-    seconds: float = 0.0
-
-
-def parse_split(text: str) -> Split:
-    """A part size (``100M``) or a part duration (``60s``, ``5min``, ``1h``)."""
-    match = _DURATION.match(text.strip())
-    if match:
-        seconds = float(match.group(1)) * {"s": 1, "min": 60, "h": 3600}[match.group(2).lower()]
-        return Split(seconds=seconds)
-    try:
-        return Split(bytes=parse_size(text))
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a size (100M) or a duration (60s, 5min)") from None
+COMPRESSIONS = {name: CompressionType[name.upper()] for name in COMPRESSION_NAMES}
 
 
 def part_path(base: Path, index: int) -> Path:

@@ -29,13 +29,11 @@ from lanepilot.base.codec import STAGES, Message
 from lanepilot.base.config import AppConfig
 from lanepilot.base.messages import CONTROL_COMMANDS, Control, Edges, Lanes, SerialDecision, Steering
 from lanepilot.bus.topics import FRAMES, TOPICS
-from lanepilot.bus.wiring import BY_NAME, PIPELINE
+from lanepilot.bus.wiring import BY_NAME, STAGE_IO
 from lanepilot.launch.recording import Recorded
 
 log = logging.getLogger("replay")
 
-STAGE_IO: dict[str, tuple[str, str]] = {p.name: (p.inputs[0].name, p.outputs[0].name) for p in PIPELINE if p.inputs}
-"""Each comparable stage's input and output topic, from the wiring table (capture's input is the world)."""
 
 IGNORED: dict[str, frozenset[str]] = {
     "decisions": frozenset({"sent", "reason", "write_ns"}),

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from lanepilot.bus.topics import TOPICS
-from lanepilot.launch.recorder import COMPRESSIONS, NOT_RECORDED, Recorder, parse_size, parse_split, recording_metadata
+from lanepilot.launch.recordopts import COMPRESSION_NAMES, NOT_RECORDED, parse_size, parse_split
 from lanepilot.launch.runhooks import companion_config, companion_process, config_timeout, extend_run
 from lanepilot.tools.toolbus import add_remote_flags
 
@@ -21,6 +21,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     from lanepilot.base.lifecycle import StopFlag, die_with_parent
     from lanepilot.base.options import config_from_args
     from lanepilot.bus.node import StageNode
+    from lanepilot.launch.recorder import Recorder, recording_metadata
     from lanepilot.tools.toolbus import open_tool_session
 
     die_with_parent()
@@ -58,7 +59,7 @@ def _record_flags(parser: argparse.ArgumentParser, run: bool) -> None:
                         help="cap the recording's disk use (500M, 2G): with --split the oldest parts go")
     parser.add_argument("--split", type=parse_split, default=None, metavar="SIZE|DURATION",
                         help="start a new part file every SIZE (100M) or DURATION (60s, 5min)")
-    parser.add_argument("--compression", choices=tuple(COMPRESSIONS), default="zstd", help="MCAP chunk compression")
+    parser.add_argument("--compression", choices=COMPRESSION_NAMES, default="zstd", help="MCAP chunk compression")
     parser.add_argument("--images" if not run else "--record-images", dest="images", action="store_true",
                         help="also write each frame as a JPEG sensor_msgs/CompressedImage (Foxglove's Image panel)")
 

@@ -7,6 +7,10 @@ processes, and a recorded ``arm`` must never reach a live car. ``--stages`` name
 live against the replay; their recorded outputs are not published, so they do not collide with the
 fresh ones. ``--compare`` re-runs those stages in this process instead (see ``compare``) and exits 1
 when any output differs beyond tolerance; it publishes nothing.
+
+The recording reader (mcap) and the comparison (numpy, the stages' steps) are imported by the
+commands that use them, so that building ``lanepilot``'s argument parser, which every ``lanepilot
+run`` does, loads neither.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ import logging
 import time
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import zenoh
 
@@ -27,9 +31,11 @@ from lanepilot.base.config import AppConfig, ConfigError, build, load_config, pa
 from lanepilot.base.lifecycle import StopFlag
 from lanepilot.bus.node import declare_publisher
 from lanepilot.bus.topics import KEY_ROOT, TOPICS
-from lanepilot.launch.recording import Recorded, read_messages, read_metadata
-from lanepilot.tools.compare import STAGE_IO, compare, source_frames
+from lanepilot.bus.wiring import STAGE_IO
 from lanepilot.tools.toolbus import add_remote_flags
+
+if TYPE_CHECKING:
+    from lanepilot.launch.recording import Recorded
 
 log = logging.getLogger("replay")
 
@@ -38,6 +44,8 @@ NOT_REPLAYED = frozenset({"stats", "control", "view"})
 
 def recorded_config(paths: list[Path], user: Path | None, sets: list[str]) -> AppConfig:
     """The recording run's config, with the user's file and ``--set`` laid over it."""
+    from lanepilot.launch.recording import read_metadata
+
     meta = read_metadata(paths).get("config")
     if meta is None:
         raise ConfigError(f"{paths[0]}: no lanepilot config in the recording's metadata")
@@ -97,6 +105,8 @@ def publish(records: list[Recorded], session: zenoh.Session, vehicle: str | None
 
 def _with_source_frames(records: list[Recorded], config: AppConfig, source: str) -> Iterable[Recorded]:
     """The recording with its frames re-read from ``source`` (when it was recorded without them)."""
+    from lanepilot.tools.compare import source_frames
+
     if any(r.topic.name == "frames" for r in records):
         raise ConfigError("--frames-from: the recording has its own frames")
     ids = [r.decode().header.frame_id for r in records if r.topic.name in ("edges", "lanes")]
@@ -125,6 +135,9 @@ def _tolerances(items: list[str]) -> dict[str, float]:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from lanepilot.launch.recording import read_messages
+    from lanepilot.tools.compare import compare
+
     for path in args.files:
         if not path.is_file():
             raise ConfigError(f"{path}: recording not found")

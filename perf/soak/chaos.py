@@ -10,18 +10,16 @@ Every wait ends early when ``stop`` is set (the soak was interrupted), and every
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import os
 import random
 import signal
-import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from lanepilot.perf.hog import hogs
 from lanepilot.perf.netns import Host
 from lanepilot.perf.soak.agent import RemoteProbe
 from lanepilot.perf.soak.arduino import VirtualArduino
@@ -46,9 +44,6 @@ log = logging.getLogger("soak")
 
 RESTART_WAIT_S = 30.0
 RESUME_WAIT_S = 15.0
-HOG_CODE = "while True:\n    pass\n"
-
-
 @dataclass
 class FaultRecord:
     fault: Fault
@@ -155,16 +150,9 @@ class Chaos:
         record.recovered_s = time.monotonic()
 
     def _hog(self, fault: Fault, record: FaultRecord) -> None:
-        hogs = [subprocess.Popen([sys.executable, "-c", HOG_CODE]) for _ in range(os.cpu_count() or 2)]
-        try:
+        with hogs(os.cpu_count() or 2) as busy:
             self._stop.wait(fault.duration_s)
-        finally:
-            for hog in hogs:
-                with contextlib.suppress(ProcessLookupError):
-                    hog.kill()
-            for hog in hogs:
-                hog.wait()
-        record.notes.append(f"{len(hogs)} busy processes")
+        record.notes.append(f"{len(busy)} busy processes")
         record.recovered_s = time.monotonic()
 
     def _link(self, fault: Fault, record: FaultRecord) -> None:
