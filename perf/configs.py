@@ -19,8 +19,8 @@ class Configuration:
     two_board: bool = False
     hog: bool = False
     """A busy process on each of the run's cores, at the normal priority, for the whole run."""
-    scheduling: bool = True
-    """The stages' nice values of ``[scheduling]``; off, every process runs at nice 0 like the hog."""
+    sets: tuple[str, ...] = ()
+    """Config overrides (``--set``) of the run, for the scheduling variants."""
 
     @property
     def hops(self) -> int:
@@ -48,10 +48,13 @@ CONFIGURATIONS: dict[str, Configuration] = {c.name: c for c in (
     Configuration("peer", "five stage processes in a Zenoh peer mesh (--topology peer)", topology="peer"),
     Configuration("two-board", "board A (capture, preprocess) and board B in network namespaces, "
                   "routers linked by mutual TLS", two_board=True),
-    Configuration("peer+hog", "the peer mesh beside a busy process on each core, with the stages' nice values",
-                  topology="peer", hog=True),
-    Configuration("peer+hog-nosched", "the same without them: the stages at the hog's priority",
-                  topology="peer", hog=True, scheduling=False),
+    Configuration("peer+hog", "the peer mesh beside a busy process on each core, with the default scheduling "
+                  "(the stages in the real-time round-robin class)", topology="peer", hog=True),
+    Configuration("peer+hog-nice", "the same with the stages at nice -5 (serial -10) instead",
+                  topology="peer", hog=True, sets=("scheduling.policy=nice",)),
+    Configuration("peer+hog-nosched", "the same with every stage at nice 0, the hog's priority",
+                  topology="peer", hog=True,
+                  sets=("scheduling.policy=nice", "scheduling.nice=0", "scheduling.serial_nice=0")),
 )}
 
 FLOOR_SIZES: tuple[int, ...] = (200, 76_800)

@@ -133,8 +133,8 @@ def run_single(spec: RunSpec, folder: Path) -> RunResult:
     trace = folder / "trace.jsonl"
     config = spec.configuration
     mode = ["--in-process"] if config.in_process else ["--topology", config.topology]
-    if not config.scheduling:
-        mode += ["--set", "scheduling.nice=0", "--set", "scheduling.serial_nice=0"]
+    for setting in config.sets:
+        mode += ["--set", setting]
     argv = run_command("--vehicle", f"perf{uuid.uuid4().hex[:8]}", "--router", f"tcp/127.0.0.1:{free_port()}",
                        "--trace", str(trace), *_source_flags(spec), *mode)
     port = DrainedPty()

@@ -13,7 +13,7 @@ import logging, os, sys
 logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
 from lanepilot.base.config import SchedulingConfig
 from lanepilot.base.priority import raise_priority
-ok = raise_priority(sys.argv[1], SchedulingConfig(nice=-3, serial_nice=-7))
+ok = raise_priority(sys.argv[1], SchedulingConfig(policy="nice", nice=-3, serial_nice=-7))
 print("result", ok, os.getpriority(os.PRIO_PROCESS, 0))
 """
 
@@ -34,3 +34,24 @@ def test_a_stage_sets_its_nice_value_or_says_why_not(stage: str, wanted: int) ->
     else:
         assert not ok and nice == os.getpriority(os.PRIO_PROCESS, 0), out
         assert "needs CAP_SYS_NICE" in out
+
+
+RT_PROBE = """
+import logging, os, sys
+logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(message)s")
+from lanepilot.base.config import SchedulingConfig
+from lanepilot.base.priority import raise_priority
+ok = raise_priority(sys.argv[1], SchedulingConfig(policy="rr", rt_priority=5))
+print("result", ok, os.sched_getscheduler(0) == os.SCHED_RR, os.sched_getparam(0).sched_priority)
+"""
+
+
+@pytest.mark.parametrize(("stage", "wanted"), [("serial", 6), ("hough", 5)])
+def test_a_stage_takes_the_real_time_class_when_asked(stage: str, wanted: int) -> None:
+    out = subprocess.run([sys.executable, "-c", RT_PROBE, stage], capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    _, ok, rr, priority = next(x for x in out.splitlines() if x.startswith("result")).split()
+    if os.geteuid() == 0:
+        assert (ok, rr, int(priority)) == ("True", "True", wanted), out
+    else:
+        assert (ok, rr) == ("False", "False") and "real-time priority" in out, out

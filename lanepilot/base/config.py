@@ -91,6 +91,9 @@ class LauncherConfig:
     status_interval_s: float = 1.0
 
 
+SCHEDULING_POLICIES = ("nice", "rr")
+
+
 @dataclass(frozen=True)
 class SchedulingConfig:
     """Each stage process's nice value, set by the stage itself before its first thread: the pipeline
@@ -100,11 +103,22 @@ class SchedulingConfig:
 
     nice: int = -5
     serial_nice: int = -10
+    policy: str = "rr"
+    """``rr``: the real-time round-robin class at ``rt_priority`` (the serial stage one above), which no
+    normal process can delay: beside a busy process on each core, p99 at 30 fps 24.6 ms with the nice
+    values and 11.2 ms with this (``perf/README.md``). The kernel still leaves normal processes 5 % of
+    each second (``sched_rt_runtime_us``), so a stage that spins cannot lock the board up. ``nice``: the
+    nice values above instead."""
+    rt_priority: int = 10
 
     def __post_init__(self) -> None:
         for name in ("nice", "serial_nice"):
             if not -20 <= getattr(self, name) <= 19:
                 raise ValueError(f"{name} must be within -20..19, got {getattr(self, name)}")
+        if self.policy not in SCHEDULING_POLICIES:
+            raise ValueError(f"policy must be one of {', '.join(SCHEDULING_POLICIES)}, got {self.policy!r}")
+        if not 1 <= self.rt_priority <= 98:
+            raise ValueError(f"rt_priority must be within 1..98, got {self.rt_priority}")
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,22 @@ def nice_for(stage: str, config: SchedulingConfig) -> int:
     return config.serial_nice if stage == "serial" else config.nice
 
 
+def rt_priority_for(stage: str, config: SchedulingConfig) -> int:
+    return config.rt_priority + 1 if stage == "serial" else config.rt_priority
+
+
 def raise_priority(stage: str, config: SchedulingConfig) -> bool:
-    """Set this process's nice value for ``stage``; False (and one line) when the system refuses."""
+    """Set this process's nice value (or real-time class) for ``stage``; False (and one line) when the
+    system refuses. Called before the process starts a thread: its threads inherit it."""
+    if config.policy == "rr":
+        priority = rt_priority_for(stage, config)
+        try:
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(priority))
+        except OSError:
+            log.info("running at normal priority: real-time priority %d needs CAP_SYS_NICE and a system that "
+                     "allows it ([scheduling] in the config)", priority)
+            return False
+        return True
     wanted = nice_for(stage, config)
     try:
         os.setpriority(os.PRIO_PROCESS, 0, wanted)

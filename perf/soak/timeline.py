@@ -1,6 +1,6 @@
 """The run's trace as a timeline: latency p50 / p99, frames decided and dropped, per minute (or bin).
 
-A frame is decided when the serial stage wrote or kept its command (the launcher's trace, one line
+A frame is decided when the serial stage wrote or kept its command (the run's trace, one line
 per decision). A keepalive that falls due as a frame arrives is that frame's decision and counts; one
 that repeats the last frame while no new one comes (as do the stale stops of a frozen pipeline) is
 the same frame again and is left out. Drops are the frame ids
