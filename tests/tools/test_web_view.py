@@ -14,6 +14,7 @@ import pytest
 
 from lanepilot.base.config import PreprocessParams
 from lanepilot.base.messages import Lanes, Steering
+from lanepilot.base.schema.lanes import LANE_MODELS
 from lanepilot.tools.view.overlay import RED, draw
 from tests.pipeline import Run, TestPty, free_port
 from tests.tools.browser import Browser, WebSocketClient
@@ -71,6 +72,22 @@ def test_overlay_draws_the_averaged_lanes_in_red_where_they_are() -> None:
         xs = np.flatnonzero(red[y])
         assert abs(xs[xs < 160].mean() - (250 - y)) <= 1.5 and abs(xs[xs > 160].mean() - (y + 70)) <= 1.5
     assert tuple(out[5, 5]) == (90, 90, 90) and RED == (0, 0, 255)
+
+
+def test_overlay_draws_a_centre_line_model_s_line_in_both_colours() -> None:
+    """A centre-line car has no left or right lane: the one line it follows is drawn, hough's red and
+    tracking's green."""
+    image = np.full((240, 320, 3), 90, np.uint8)
+    lanes = Lanes(width=320, height=240, roi_top=120, model=LANE_MODELS.index("centre"), centre_slope=-2.0,
+                  centre_intercept=560.0)
+    steering = Steering(width=320, height=240, roi_top=120, position=160.0, stop=False, centre_slope=2.0,
+                        centre_intercept=-160.0)
+    out = draw(image, lanes, steering, PreprocessParams())
+    red, green = _red_mask(out), _green_mask(out)
+    for y in (130, 180, 230):
+        assert abs(np.flatnonzero(red[y]).mean() - (560 - y) / 2.0) <= 1.5, y
+        assert abs(np.flatnonzero(green[y]).mean() - (y + 160) / 2.0) <= 1.0, y
+
 
 
 def _lane_x(line: list[float] | None, y: float) -> float | None:

@@ -2,7 +2,8 @@
 frame and the messages about it, so they are tested without a bus.
 
 Colours (BGR): the ROI yellow, raw Hough segments blue, hough's averaged lanes red, tracking's lanes
-green, the driving position magenta on the ROI's top row, the setpoint (the image centre) cyan.
+green (and in both, the centre line of a centre-line lane model), the driving position magenta on
+the ROI's top row, the setpoint (the image centre) cyan.
 """
 
 from __future__ import annotations
@@ -38,6 +39,13 @@ def lane_points(slope: float | None, intercept: float | None, y0: int, y1: int) 
     return tuple((int(round((y - intercept) / slope)), int(y)) for y in (y0, y1))  # type: ignore[return-value]
 
 
+def drawn_lines(msg: Lanes | Steering) -> list[tuple[float | None, float | None]]:
+    """The lines a message holds, as (slope, intercept): left and right, and the centre line of the
+    ``centre`` and ``centre+edge`` lane models (none for a pair)."""
+    return [(msg.left_slope, msg.left_intercept), (msg.right_slope, msg.right_intercept),
+            (msg.centre_slope, msg.centre_intercept)]
+
+
 def draw(image: np.ndarray, lanes: Lanes | None, steering: Steering | None, params: PreprocessParams) -> np.ndarray:
     """A BGR copy of the frame with every overlay drawn."""
     out = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2BGR)
@@ -50,13 +58,12 @@ def draw(image: np.ndarray, lanes: Lanes | None, steering: Steering | None, para
         for x1, y1, x2, y2 in segments:
             cv2.line(out, (int(x1), int(y1)), (int(x2), int(y2)), BLUE, 1)
     if steering is not None:
-        for slope, intercept in ((steering.left_slope, steering.left_intercept),
-                                 (steering.right_slope, steering.right_intercept)):
+        for slope, intercept in drawn_lines(steering):
             points = lane_points(slope, intercept, roi_top, height - 1)
             if points is not None:
                 cv2.line(out, *points, GREEN, 1)
     if lanes is not None:
-        for slope, intercept in ((lanes.left_slope, lanes.left_intercept), (lanes.right_slope, lanes.right_intercept)):
+        for slope, intercept in drawn_lines(lanes):
             points = lane_points(slope, intercept, roi_top, height - 1)
             if points is not None:
                 cv2.line(out, *points, RED, 2)

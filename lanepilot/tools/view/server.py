@@ -129,6 +129,7 @@ class ViewState:
         if steering is not None:
             header.update({"left": [steering.left_slope, steering.left_intercept],
                            "right": [steering.right_slope, steering.right_intercept],
+                           "centre": [steering.centre_slope, steering.centre_intercept],
                            "position": steering.position, "stop": steering.stop, "roi_top": steering.roi_top})
         return header
 
