@@ -41,6 +41,7 @@ import numpy as np
 
 from lanepilot.base.config import AppConfig, ConfigError
 from lanepilot.tools.camerafit import CameraFit, choose_features, fit_camera, unknown_camera
+from lanepilot.tools.centrecalib import CentreFit
 
 log = logging.getLogger("calibrate")
 
@@ -83,6 +84,8 @@ class Suggestion:
     car: bool = False
     features: dict[str, str] | None = None
     """The feature map calibration chose (``--features auto``), None to keep the config's."""
+    centre: CentreFit | None = None
+    """A centre-line car's measured offset (``[lanes] model = "centre"``), None otherwise."""
 
     def profile(self, config: AppConfig) -> dict[str, dict[str, Any]]:
         """The camera-profile overlay: working size, ROI and bands, and what the camera fit measured."""
@@ -93,6 +96,8 @@ class Suggestion:
                            "roi_bottom_width_fraction": config.preprocess.roi_bottom_width_fraction},
             "hough": {"left_band_deg": list(self.left_band_deg), "right_band_deg": list(self.right_band_deg)},
         }
+        if self.centre is not None:
+            profile["lanes"] = {"centre_offset": self.centre.centre_offset}
         fit = self.fit
         if fit is None:
             return profile
@@ -317,6 +322,9 @@ def toml_profile(result: Suggestion, config: AppConfig, source: str) -> str:
                   f"lane {fit.lane_width_px:.1f} px",
                   "# and tape " + ("not seen whole" if fit.tape_width_px is None else f"{fit.tape_width_px:.1f} px")
                   + " wide at the bottom row" + (" (--car: wide bands, curves)." if result.car else ".")]
+    if result.centre is not None:
+        lines.append(f"# The centre line, over {result.centre.frames_used} of {result.centre.frames} frames: "
+                     f"{result.centre.centre_offset:+.3f} of the width off the image centre.")
     for section, values in result.profile(config).items():
         lines.append(f"\n[{section}]")
         lines += [f"{key} = {toml_value(value)}" for key, value in values.items()]

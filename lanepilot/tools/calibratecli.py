@@ -7,6 +7,7 @@ neither: they are imported when the command runs.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -18,6 +19,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     from lanepilot.base.options import config_from_args
     from lanepilot.tools.calibrate import calibrate_images, collect, overlay, toml_profile
+    from lanepilot.tools.centrecalib import fit_centre
     from lanepilot.tools.params import save
 
     config = config_from_args(args)
@@ -25,6 +27,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     image = images[-1]
     result, segments = calibrate_images(config, images, segments, car=args.car, margin=args.margin,
                                         auto_features=args.features == "auto")
+    if config.lanes.model == "centre":
+        result = dataclasses.replace(result, centre=fit_centre(config, images))
     cv2.imwrite(str(args.out), overlay(image, segments, result, config))
     sys.stdout.write(
         f"{len(segments)} segments ({result.n_left} left, {result.n_right} right) on {args.image}\n"
@@ -41,6 +45,13 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             f"({fit.horizon_row / (fit.height - 1):.3f} of the height), lane {fit.lane_width_px:.1f} px "
             f"({fit.lane_width_px / fit.width:.3f} of the width) and tape {tape} at the bottom row"
             + (f"; features {result.features}" if result.features else "") + "\n")
+    if config.lanes.model == "centre":
+        centre = result.centre
+        sys.stdout.write(
+            "note: the centre line was found in fewer than half the frames: no centre_offset measured\n"
+            if centre is None else
+            f"lanes.centre_offset = {centre.centre_offset}   (now {config.lanes.centre_offset}; the line found in "
+            f"{centre.frames_used} of {centre.frames} frames, spread {centre.spread:.3f} of the width)\n")
     for note in result.notes:
         sys.stdout.write(f"note: {note}\n")
     if args.write_profile is not None:
