@@ -95,5 +95,6 @@ def process_of_module(module: str) -> str | None:
     """Which process a ``python -m`` module runs (for tools that find processes by command line)."""
     return next((p.name for p in (HUB, *PIPELINE) if p.module == module), None)
 
+
 STAGE_IO: dict[str, tuple[str, str]] = {p.name: (p.inputs[0].name, p.outputs[0].name) for p in PIPELINE if p.inputs}
 """Each comparable stage's input and output topic, from the wiring table (capture's input is the world)."""

@@ -1,7 +1,8 @@
 """Busy processes beside a measurement: one spinning interpreter per core, at the normal priority.
 
 Someone else's work on the board (a compile, an apt upgrade, a second program) competes with the
-pipeline for the same cores; the nice values of ``[scheduling]`` are what keeps the pipeline ahead.
+pipeline for the same cores; ``[scheduling]`` (the real-time class, or nice values) is what keeps the
+pipeline ahead.
 The soak's chaos and the perf suite's ``+hog`` configurations both use these.
 """
 

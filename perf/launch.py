@@ -19,12 +19,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lanepilot.launch.startup import STARTUP_MARK, parse_startup
+
 LIVE_LINE = re.compile(r"all \d+ stages up")
 SUMMARY_MARK = "run summary:"
 BYTES = re.compile(r"(\w+) (\d+) B/msg")
 CAPTURED = re.compile(r"frames captured (\d+)")
-STARTUP_MARK = "start-up:"
-UP = re.compile(r"([\w-]+) (\d+\.\d+)")
 TAIL_LINES = 40
 
 
@@ -54,13 +54,6 @@ def parse_summary(line: str) -> Summary:
         summary.frames_captured = int(match.group(1))
     summary.bytes_per_msg = {topic: int(n) for topic, n in BYTES.findall(line)}
     return summary
-
-
-def parse_startup(line: str) -> dict[str, float]:
-    """``start-up: first spawn 0.31 s; up: hub 0.55, ..., tracking 1.93 (...); source go ...``."""
-    _, _, after = line.partition("; up: ")
-    ups, _, _ = after.partition(" (")
-    return {name: float(at) for name, at in UP.findall(ups)}
 
 
 def run_command(*args: str) -> list[str]:

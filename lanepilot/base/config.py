@@ -96,10 +96,10 @@ SCHEDULING_POLICIES = ("nice", "rr")
 
 @dataclass(frozen=True)
 class SchedulingConfig:
-    """Each stage process's nice value, set by the stage itself before its first thread: the pipeline
+    """Each stage process's priority, set by the stage itself before its first thread: the pipeline
     runs ahead of whatever else the board runs, and the serial stage (the keepalive and the stale stop)
-    ahead of the pipeline. Below 0 needs CAP_SYS_NICE (root, or the systemd unit's grant); without it a
-    stage says so in one line and runs at its normal priority."""
+    ahead of the pipeline. The real-time class, or a nice value below 0, needs CAP_SYS_NICE (root, or
+    the systemd unit's grant); without it a stage says so in one line and runs at its normal priority."""
 
     nice: int = -5
     serial_nice: int = -10

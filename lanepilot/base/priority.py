@@ -3,8 +3,9 @@
 On a Pi the camera pipeline shares four slow cores with whatever else the user runs (a recorder, a
 web view, an apt upgrade). A CPU hog at the same priority delays every stage, and the serial stage's
 stale stop with them: measured by ``lanepilot soak --chaos``, a hog on both cores pushed the stop
-after a frozen capture stage past 250 ms. So each stage lowers its nice value (``[scheduling]``); a
-stage that may not (no CAP_SYS_NICE) says so once and runs as it is.
+after a frozen capture stage past 250 ms. So each stage puts itself in the real-time round-robin
+class, or lowers its nice value (``[scheduling] policy``); a stage that may not (no CAP_SYS_NICE)
+says so once and runs as it is.
 """
 
 from __future__ import annotations

@@ -210,10 +210,11 @@ class Launcher:
         stats = monitor.snapshot()["stats"]
         if not all(stats.get(name, {}).get("up_ns") for name in names) and now < self.go_at + STARTUP_REPORT_S:
             return
-        up_at = {name: at for name, at in monitor.up_times().items() if name == "hub"}
+        seen = monitor.up_times()
+        up_at = {"hub": seen["hub"]} if "hub" in seen else {}
         for name in names:
             up_ns = stats.get(name, {}).get("up_ns")
-            up_at[name] = up_ns / 1e9 if up_ns else monitor.up_times().get(name, now)
+            up_at[name] = up_ns / 1e9 if up_ns else seen.get(name, now)
         log.info("%s", startup_line(self.launched_at, self.first_spawn_at, up_at, self.go_at))
         self.go_at = None
 

@@ -1,4 +1,5 @@
-"""The start-up's critical path in one log line: when each process came up, counted from the launch.
+"""The start-up's critical path in one log line (written here and read back here, for the perf
+suite): when each process came up, counted from the launch.
 
 The launch is the launcher process's own start (from ``/proc/self/stat``), so the line includes the
 interpreter and the imports before the first spawn. The stages start together, so the slowest one
@@ -8,10 +9,12 @@ sets the time at which the source may begin.
 from __future__ import annotations
 
 import os
+import re
 import time
 from pathlib import Path
 
 STARTUP_MARK = "start-up:"
+_UP = re.compile(r"([\w-]+) (\d+\.\d+)")
 
 
 def process_started_monotonic() -> float:
@@ -32,3 +35,10 @@ def startup_line(launched: float, first_spawn: float, up_at: dict[str, float], g
     slowest = f" ({order[-1][0]} slowest)" if order else ""
     return (f"{STARTUP_MARK} first spawn {first_spawn - launched:.2f} s; up: {ups}{slowest}; "
             f"source go {go - launched:.2f} s after the launch")
+
+
+def parse_startup(line: str) -> dict[str, float]:
+    """``start-up: first spawn 0.31 s; up: hub 0.55, ..., tracking 1.93 (...); source go ...``."""
+    _, _, after = line.partition("; up: ")
+    ups, _, _ = after.partition(" (")
+    return {name: float(at) for name, at in _UP.findall(ups)}

@@ -41,8 +41,7 @@ def test_the_footprint_brings_the_memory_of_its_own_moment() -> None:
 
 
 def test_the_suite_reads_the_launchers_startup_line() -> None:
-    from lanepilot.launch.startup import startup_line
-    from lanepilot.perf.launch import parse_startup
+    from lanepilot.launch.startup import parse_startup, startup_line
 
     line = startup_line(5.0, 5.4, {"hub": 5.9, "hub-single": 5.9, "tracking": 7.25, "capture": 6.5}, 7.3)
     assert parse_startup("12:00:01  lanepilot I " + line) == {"hub": 0.9, "hub-single": 0.9, "capture": 1.5,
