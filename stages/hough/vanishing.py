@@ -27,6 +27,7 @@ from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
 from .curves import Curve, grow_curve
+from .orientation import lies_along, local_directions
 from .pairing import PairResult
 
 __all__ = ["vote_pair"]
@@ -171,7 +172,15 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
     flat = (np.arange(vps.size)[None, :] * n_bins + bins)[valid]
     # A pixel's vote weighs its depth below the horizon: near rows are where lanes are wide apart and
     # clutter is sparse, while every line passes through the crowded rows by the vanishing point.
-    depth = np.broadcast_to(((ys - y_h) / dy)[:, None], bins.shape)[valid]
+    weight = np.broadcast_to(((ys - y_h) / dy)[:, None], bins.shape)
+    if params.orientation_tolerance_deg > 0:
+        # A pixel votes only for lines it lies along (``orientation``): a glare spot's streak or a
+        # patch of grain no longer votes for a lane through every vanishing point.
+        cos2, sin2, coherent = local_directions(edges, ys, xs)
+        along = lies_along(cos2[:, None], sin2[:, None], xs[:, None] - vps[None, :], (ys - y_h)[:, None],
+                           params.orientation_tolerance_deg)
+        weight = weight * (along | ~coherent[:, None])
+    depth = weight[valid]
     acc = np.bincount(flat, weights=depth, minlength=vps.size * n_bins).reshape(vps.size, n_bins)
     acc[:, 1:-1] += 0.5 * (acc[:, :-2] + acc[:, 2:])  # a bin's neighbours count half: tolerance
 

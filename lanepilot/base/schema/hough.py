@@ -75,6 +75,11 @@ class HoughParams:
     may lie off its chord between the ROI's top and bottom rows, as a fraction of the width (a low
     camera in a tight turn sees tape bend far more than a high one sees a highway bend). The bow also
     has a prior of half that, so that a few stray pixels cannot bend a straight lane.
+
+    ``orientation_tolerance_deg`` > 0 (``vp``, ours, see ``orientation``) lets a pixel vote only for
+    lines that run within that angle of its own neighbourhood's direction: a glare spot's streak or
+    wood grain no longer votes for a lane through every vanishing point. Pixels with no clear
+    direction (a lone dot of a dotted line) vote as before.
     """
 
     method: str = "probabilistic"  # ours: the paper says "Hough"; HoughLinesP is the issue's default
@@ -99,6 +104,7 @@ class HoughParams:
     width_prior: float = 0.0  # ours ("vp"), off: weight of a Gaussian lane-width prior centred on the range
     lane_model: str = "line"  # the paper's straight lines; "curve" is ours ("vp" only)
     curve_max_bow: float = 0.1  # ours ("curve"): lanes may bow this much (of the width) off their chord
+    orientation_tolerance_deg: float = 0.0  # ours ("vp"), off: a pixel votes for lines within this of its direction
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -124,6 +130,8 @@ class HoughParams:
             raise ValueError(f"lane_model must be one of {', '.join(LANE_MODELS)}, got {self.lane_model!r}")
         if not 0.0 <= self.curve_max_bow <= 1.0:
             raise ValueError(f"curve_max_bow must be in [0, 1], got {self.curve_max_bow}")
+        if not 0.0 <= self.orientation_tolerance_deg < 90.0:
+            raise ValueError(f"orientation_tolerance_deg must be in [0, 90), got {self.orientation_tolerance_deg}")
         if self.width_prior < 0:
             raise ValueError(f"width_prior must be >= 0, got {self.width_prior}")
         if self.max_candidates < 1:

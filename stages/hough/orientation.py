@@ -1,0 +1,71 @@
+"""Which way each feature pixel's line runs, so that a pixel votes only for lines it lies along.
+
+The vanishing-point vote (``vanishing``) lets every pixel vote for the line through it and each
+vanishing point, whatever the pixel's own neighbourhood looks like. A glossy floor's mirrored ceiling
+light leaves a short streak down its middle in the feature map, and that streak votes for a lane
+through every vanishing point; so does a patch of wood grain. A tape's pixels lie along the tape, and
+the tape points at its vanishing point. So each pixel's local direction is measured (the structure
+tensor of the map, a few pixels around it), and its vote for a line counts only where the line runs
+within a tolerance of that direction. Pixels whose neighbourhood has no clear direction (a lone dot,
+a junction) keep their votes: they neither help nor hurt a line more than before.
+
+Directions are carried as doubled angles (cos 2a, sin 2a), so that a line and its reverse agree and
+no trigonometry runs per vote: the agreement of two directions is cos 2(a - b), a dot product.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+__all__ = ["lies_along", "local_directions"]
+
+# The map is smoothed this much before its gradient is taken: a one-pixel centreline has a gradient
+# on both its flanks only once it is a few pixels wide.
+_SMOOTH_SIGMA = 1.0
+# The structure tensor is summed over this square window (pixels): long enough to see a stub of tape
+# as a line, short enough that a curve's bend within it is small.
+_WINDOW = 9
+# Below this coherence (0 no direction, 1 a perfect line) a pixel's neighbourhood has no direction.
+MIN_COHERENCE = 0.5
+
+
+def local_directions(edges: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cos 2a, sin 2a, coherent) of the line through each pixel (``ys``, ``xs``) of the map ``edges``.
+
+    ``a`` is the line's angle in image coordinates (x right, y down). ``coherent`` is False where the
+    neighbourhood has no clear direction.
+    """
+    # Only the rows with pixels (and a window's reach around them) are filtered: the ROI's.
+    pad = _WINDOW // 2 + 2
+    top, bottom = max(0, int(ys.min()) - pad), min(edges.shape[0], int(ys.max()) + pad + 1)
+    smooth = cv2.GaussianBlur(edges[top:bottom].astype(np.float32), (5, 5), _SMOOTH_SIGMA)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
+    # The tensor is summed over a square window around each pixel from an integral image: four
+    # look-ups a pixel, where a filter over the whole ROI would cost ten times as much.
+    summed = cv2.integral(cv2.merge((gx * gx, gy * gy, gx * gy)), sdepth=cv2.CV_64F)
+    rows, cols = summed.shape[0] - 1, summed.shape[1] - 1
+    r, c = ys.astype(np.intp) - top, xs.astype(np.intp)
+    half = _WINDOW // 2
+    r0, r1 = np.clip(r - half, 0, rows), np.clip(r + half + 1, 0, rows)
+    c0, c1 = np.clip(c - half, 0, cols), np.clip(c + half + 1, 0, cols)
+    at = summed[r1, c1] - summed[r0, c1] - summed[r1, c0] + summed[r0, c0]
+    dxx, dyy, dxy = at[:, 0], at[:, 1], at[:, 2]
+    # The gradient's doubled angle is (dxx - dyy, 2 dxy); the line runs across the gradient, which
+    # turns the doubled angle by 180 degrees: a sign.
+    c, s = dyy - dxx, -2.0 * dxy
+    norm = np.hypot(c, s)
+    energy = dxx + dyy
+    coherent = norm > MIN_COHERENCE * np.maximum(energy, 1e-12)
+    safe = np.maximum(norm, 1e-12)
+    return c / safe, s / safe, coherent
+
+
+def lies_along(cos2: np.ndarray, sin2: np.ndarray, dx: np.ndarray, dy: np.ndarray, degrees: float) -> np.ndarray:
+    """Whether lines of direction (``dx``, ``dy``) run within ``degrees`` of the pixels' directions
+    (``cos2``, ``sin2``, shape (N, 1)): cos 2(a - b) >= cos 2(degrees), without a division."""
+    xx, yy = dx * dx, dy * dy
+    return cos2 * (xx - yy) + sin2 * (2.0 * dx * dy) >= math.cos(math.radians(2.0 * degrees)) * (xx + yy)
