@@ -1,13 +1,14 @@
 """Which way each feature pixel's line runs, so that a pixel votes only for lines it lies along.
 
-The vanishing-point vote (``vanishing``) lets every pixel vote for the line through it and each
+The vanishing-point votes (``vanishing`` for a pair, ``centreline`` for one line) let every pixel vote for the line through it and each
 vanishing point, whatever the pixel's own neighbourhood looks like. A glossy floor's mirrored ceiling
 light leaves a short streak down its middle in the feature map, and that streak votes for a lane
 through every vanishing point; so does a patch of wood grain. A tape's pixels lie along the tape, and
 the tape points at its vanishing point. So each pixel's local direction is measured (the structure
 tensor of the map, a few pixels around it), and its vote for a line counts only where the line runs
 within a tolerance of that direction. Pixels whose neighbourhood has no clear direction (a lone dot,
-a junction) keep their votes: they neither help nor hurt a line more than before.
+a junction, a dot of a dotted line) keep their votes: letting them vote for nothing lost TuSimple's
+dotted lanes (10 -> 5 of 10 dev frames).
 
 Directions are carried as doubled angles (cos 2a, sin 2a), so that a line and its reverse agree and
 no trigonometry runs per vote: the agreement of two directions is cos 2(a - b), a dot product.
@@ -20,7 +21,7 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ["lies_along", "local_directions"]
+__all__ = ["lies_along", "local_directions", "vote_weights"]
 
 # The map is smoothed this much before its gradient is taken: a one-pixel centreline has a gradient
 # on both its flanks only once it is a few pixels wide.
@@ -69,3 +70,21 @@ def lies_along(cos2: np.ndarray, sin2: np.ndarray, dx: np.ndarray, dy: np.ndarra
     (``cos2``, ``sin2``, shape (N, 1)): cos 2(a - b) >= cos 2(degrees), without a division."""
     xx, yy = dx * dx, dy * dy
     return cos2 * (xx - yy) + sin2 * (2.0 * dx * dy) >= math.cos(math.radians(2.0 * degrees)) * (xx + yy)
+
+
+def vote_weights(
+    edges: np.ndarray, xs: np.ndarray, ys: np.ndarray, vps: np.ndarray, y_h: float, dy: float, tolerance_deg: float
+) -> np.ndarray:
+    """(pixels, vanishing points) weights of the votes of pixels (``xs``, ``ys``) for the lines through
+    each vanishing point ``vps`` on row ``y_h``: its depth below the horizon (of ``dy``), and with a
+    ``tolerance_deg`` > 0, nothing for a line that crosses the pixel's own direction.
+
+    Depth: near rows are where lines are wide apart and clutter is sparse, while every line passes
+    through the crowded rows by the vanishing point.
+    """
+    depth = np.broadcast_to(((ys - y_h) / dy)[:, None], (ys.size, vps.size))
+    if tolerance_deg <= 0:
+        return depth
+    cos2, sin2, coherent = local_directions(edges, ys, xs)
+    along = lies_along(cos2[:, None], sin2[:, None], xs[:, None] - vps[None, :], (ys - y_h)[:, None], tolerance_deg)
+    return depth * (along | ~coherent[:, None])

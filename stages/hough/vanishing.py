@@ -27,7 +27,7 @@ from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
 from .curves import Curve, grow_curve
-from .orientation import lies_along, local_directions
+from .orientation import vote_weights
 from .pairing import PairResult
 
 __all__ = ["vote_pair"]
@@ -56,11 +56,12 @@ def _band_limits(band: tuple[float, float], dy: float) -> tuple[float, float]:
     return near, far
 
 
-def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, tol: float) -> Line:
+def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, tol: float) -> tuple[Line, bool]:
     """Least squares x = a*y + b over the pixels near ``line``, twice (wide, then narrow); outliers out.
 
     The voted line is only as good as its grid cell; the refit lets it settle on its own pixels.
-    Too few of them, or too few rows, and the voted line stands.
+    Too few of them, or too few rows, and the voted line stands: the flag says whether its own
+    pixels pinned it down (False: the voted line, unsupported).
     """
     depth = np.clip((ys - y_h) / (y_b - y_h), 0.0, 1.0)
     for reach in (2.0 * tol, tol):
@@ -72,13 +73,13 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
         _, first = np.unique(ys[order], return_index=True)
         near = order[first]
         if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
-            return line
+            return line, reach < 2.0 * tol
         # Near rows weigh more: they are where the car is, and where a curve bends a straight line least.
         a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near])
         if a == 0.0:
-            return line
+            return line, reach < 2.0 * tol
         line = Line(1.0 / a, -b / a)
-    return line
+    return line, True
 
 
 def _strongest(score: np.ndarray, x: np.ndarray, vp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -170,17 +171,9 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
     bins = np.floor((bottom - x_min) / step).astype(np.int64)
     valid = (bins >= 0) & (bins < n_bins)
     flat = (np.arange(vps.size)[None, :] * n_bins + bins)[valid]
-    # A pixel's vote weighs its depth below the horizon: near rows are where lanes are wide apart and
-    # clutter is sparse, while every line passes through the crowded rows by the vanishing point.
-    weight = np.broadcast_to(((ys - y_h) / dy)[:, None], bins.shape)
-    if params.orientation_tolerance_deg > 0:
-        # A pixel votes only for lines it lies along (``orientation``): a glare spot's streak or a
-        # patch of grain no longer votes for a lane through every vanishing point.
-        cos2, sin2, coherent = local_directions(edges, ys, xs)
-        along = lies_along(cos2[:, None], sin2[:, None], xs[:, None] - vps[None, :], (ys - y_h)[:, None],
-                           params.orientation_tolerance_deg)
-        weight = weight * (along | ~coherent[:, None])
-    depth = weight[valid]
+    # A pixel's vote weighs its depth below the horizon, and nothing for a line across its own
+    # direction (``orientation``): a glare spot's streak or a patch of grain is no lane.
+    depth = vote_weights(edges, xs, ys, vps, y_h, dy, params.orientation_tolerance_deg)[valid]
     acc = np.bincount(flat, weights=depth, minlength=vps.size * n_bins).reshape(vps.size, n_bins)
     acc[:, 1:-1] += 0.5 * (acc[:, :-2] + acc[:, 2:])  # a bin's neighbours count half: tolerance
 
@@ -229,7 +222,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
     tol = params.cluster_tolerance * width
     rows = curve_rows(height, params, roi_top)
 
-    def line_to(vp: float, xb: float) -> Line:
+    def line_to(vp: float, xb: float) -> tuple[Line, bool]:
         return _refit(xs, ys, Line.through(vp, y_h, xb, y_b), y_h, y_b, tol)
 
     if ok.any():
@@ -243,9 +236,14 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
         # Best pairs first; the refit moves lines a little, so the checks are made again after it.
         for flat_index in np.argsort(-total, axis=None)[: min(_PAIRS_TRIED, int(ok.sum()))]:
             i, j = np.unravel_index(int(flat_index), total.shape)
-            left = line_to(float(hl[i]), float(xl[i]))
-            right = line_to(float(hr[j]), float(xr[j]))
-            if _still_a_pair(left, right, width, y_h, y_b, step, params):
+            left, left_pinned = line_to(float(hl[i]), float(xl[i]))
+            right, right_pinned = line_to(float(hr[j]), float(xr[j]))
+            # A side under min_support is only a partner, and the vanishing point pins it down only
+            # as far as vp_tolerance allows (a curve's two lines need not share one): its own pixels
+            # must. A stub where a tape ends at the ROI's top, extrapolated to the bottom row, is not a lane.
+            weak_unpinned = (not left_pinned and sl[i] < min_votes and sl[i] < sr[j]) or (
+                not right_pinned and sr[j] < min_votes and sr[j] <= sl[i])
+            if not weak_unpinned and _still_a_pair(left, right, width, y_h, y_b, step, params):
                 bent_l = _curved(xs, ys, left, rows, y_h, tol, width, params)
                 bent_r = _curved(xs, ys, right, rows, y_h, tol, width, params)
                 if bent_l is not None and bent_r is not None and _curves_a_pair(bent_l, bent_r, rows, width, params):
@@ -260,6 +258,6 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
         return empty
     side_score = score_l if best_l >= best_r else score_r
     v, b = np.unravel_index(int(np.argmax(side_score)), side_score.shape)
-    line = _curved(xs, ys, line_to(float(vps[v]), float(centres[b])), rows, y_h, tol, width, params)
+    line = _curved(xs, ys, line_to(float(vps[v]), float(centres[b]))[0], rows, y_h, tol, width, params)
     votes = int(round(side_score[v, b]))
     return PairResult(line, None, votes, 0) if best_l >= best_r else PairResult(None, line, 0, votes)
