@@ -43,6 +43,8 @@ _PAIRS_TRIED = 5
 _PEAKS = 4
 # Peaks per side, over all vanishing points, that the pair search combines.
 _PAIR_PEAKS = 64
+# A vp_tolerance above this (of the width) lets a pair's lines point at different vanishing points.
+_SHARED_VP = 0.1
 # A refit needs this many inlier pixels spread over this share of the rows below the horizon.
 _REFIT_MIN_PIXELS = 8
 _REFIT_MIN_SPAN = 0.15
@@ -225,6 +227,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
     def line_to(vp: float, xb: float) -> tuple[Line, bool]:
         return _refit(xs, ys, Line.through(vp, y_h, xb, y_b), y_h, y_b, tol)
 
+    loose_vp = params.vp_tolerance > _SHARED_VP
     if ok.any():
         total = sl[:, None] + sr[None, :]
         if params.width_prior > 0:
@@ -238,11 +241,14 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
             i, j = np.unravel_index(int(flat_index), total.shape)
             left, left_pinned = line_to(float(hl[i]), float(xl[i]))
             right, right_pinned = line_to(float(hr[j]), float(xr[j]))
-            # A side under min_support is only a partner, and the vanishing point pins it down only
-            # as far as vp_tolerance allows (a curve's two lines need not share one): its own pixels
-            # must. A stub where a tape ends at the ROI's top, extrapolated to the bottom row, is not a lane.
-            weak_unpinned = (not left_pinned and sl[i] < min_votes and sl[i] < sr[j]) or (
-                not right_pinned and sr[j] < min_votes and sr[j] <= sl[i])
+            # A side under min_support is only a partner, pinned down by the shared vanishing point;
+            # where the camera lets the two lines point at different ones (curves seen from low down),
+            # its own pixels must pin it. A stub where a tape ends at the ROI's top, extrapolated to
+            # the bottom row, is not a lane.
+            weak_unpinned = loose_vp and (
+                (not left_pinned and sl[i] < min_votes and sl[i] < sr[j])
+                or (not right_pinned and sr[j] < min_votes and sr[j] <= sl[i])
+            )
             if not weak_unpinned and _still_a_pair(left, right, width, y_h, y_b, step, params):
                 bent_l = _curved(xs, ys, left, rows, y_h, tol, width, params)
                 bent_r = _curved(xs, ys, right, rows, y_h, tol, width, params)
