@@ -23,9 +23,6 @@ import numpy as np
 
 __all__ = ["lies_along", "local_directions", "vote_weights"]
 
-# The map is smoothed this much before its gradient is taken: a one-pixel centreline has a gradient
-# on both its flanks only once it is a few pixels wide.
-_SMOOTH_SIGMA = 1.0
 # The structure tensor is summed over this square window (pixels): long enough to see a stub of tape
 # as a line, short enough that a curve's bend within it is small.
 _WINDOW = 9
@@ -42,18 +39,14 @@ def local_directions(edges: np.ndarray, ys: np.ndarray, xs: np.ndarray) -> tuple
     # Only the rows with pixels (and a window's reach around them) are filtered: the ROI's.
     pad = _WINDOW // 2 + 2
     top, bottom = max(0, int(ys.min()) - pad), min(edges.shape[0], int(ys.max()) + pad + 1)
-    smooth = cv2.GaussianBlur(edges[top:bottom].astype(np.float32), (5, 5), _SMOOTH_SIGMA)
-    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3)
-    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3)
-    # The tensor is summed over a square window around each pixel from an integral image: four
-    # look-ups a pixel, where a filter over the whole ROI would cost ten times as much.
-    summed = cv2.integral(cv2.merge((gx * gx, gy * gy, gx * gy)), sdepth=cv2.CV_64F)
-    rows, cols = summed.shape[0] - 1, summed.shape[1] - 1
-    r, c = ys.astype(np.intp) - top, xs.astype(np.intp)
-    half = _WINDOW // 2
-    r0, r1 = np.clip(r - half, 0, rows), np.clip(r + half + 1, 0, rows)
-    c0, c1 = np.clip(c - half, 0, cols), np.clip(c + half + 1, 0, cols)
-    at = summed[r1, c1] - summed[r0, c1] - summed[r1, c0] + summed[r0, c0]
+    # A 5-tap Sobel smooths as it differentiates: a one-pixel centreline gets a gradient on both flanks.
+    crop = edges[top:bottom]
+    gx = cv2.Sobel(crop, cv2.CV_32F, 1, 0, ksize=5, scale=1.0 / 255.0)
+    gy = cv2.Sobel(crop, cv2.CV_32F, 0, 1, ksize=5, scale=1.0 / 255.0)
+    # The tensor summed over a square window around each pixel, the three products in one filter.
+    tensor = cv2.boxFilter(cv2.merge((gx * gx, gy * gy, gx * gy)), -1, (_WINDOW, _WINDOW), normalize=False,
+                           borderType=cv2.BORDER_CONSTANT)
+    at = tensor[ys.astype(np.intp) - top, xs.astype(np.intp)].astype(np.float64)
     dxx, dyy, dxy = at[:, 0], at[:, 1], at[:, 2]
     # The gradient's doubled angle is (dxx - dyy, 2 dxy); the line runs across the gradient, which
     # turns the doubled angle by 180 degrees: a sign.
