@@ -283,3 +283,21 @@ def test_prediction_that_leaves_the_frame_is_dropped() -> None:
     # The right lane's bottom end (x = 500 now) passes 2 * width = 640 about 14 frames on, long before 100.
     assert 10 <= lost_at <= 18
     assert all(s == SideStatus.LOST for s in statuses[lost_at:])
+
+
+@pytest.mark.parametrize("keep", [1.0, 0.5])
+def test_an_unmeasured_lane_slows_by_the_speed_it_keeps(keep: float) -> None:
+    """A road sweeping 4 px a frame, then both sides missing for five frames: the prediction carries the
+    speed on undamped (20 px more); with half of it kept it travels 4 * (1 + 1/2 + 1/4 + 1/8 + 1/16)."""
+    t = tracker(predicted_speed_keep=keep, max_predict_frames=8)
+    centre = 160.0
+    for _ in range(25):
+        centre += 4.0
+        out = t.update(*road(centre))
+    assert out.left_status is SideStatus.MEASURED
+    for _ in range(5):
+        out = t.update(None, None)
+    assert out.left is not None and out.left_status is SideStatus.PREDICTED
+    moved = out.left.x_at(TOP) - (centre - TOP_WIDTH / 2)
+    expected = 4.0 * sum(keep ** k for k in range(5))
+    assert abs(moved - expected) < 1.5, (moved, expected)

@@ -306,6 +306,10 @@ class LaneTrack:
             status = SideStatus.REJECTED
             log.debug("detection gated out: d2=%.1f > %.1f", d2, self._p.gate_chi2)
         self.misses += 1
+        # A lane not measured this frame slows in the image (``predicted_speed_keep``): a constant
+        # speed carried through a run of missed or gated-out frames sweeps the predicted lane, and the
+        # position with it, ever further the way the car was turning, and the car follows it off.
+        kf.x[2:] *= self._p.predicted_speed_keep
         if self.misses > self._p.max_predict_frames:
             self.active = False
             log.debug("track lost after %d predict-only frames", self.misses - 1)

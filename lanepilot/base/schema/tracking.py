@@ -30,6 +30,7 @@ class TrackingParams:
     position_measurement_std_px: float = 4.0  # ours: position filter's measurement noise
     position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
     bow_process_std_px: float = 8.0  # ours: how much a curved lane's bow may change a frame (random walk)
+    predicted_speed_keep: float = 1.0  # ours: share of a lane's image speed kept each frame it is only predicted
 
     def __post_init__(self) -> None:
         if self.smoothing not in SMOOTHINGS:
@@ -53,5 +54,7 @@ class TrackingParams:
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 <= self.predicted_speed_keep <= 1.0:
+            raise ValueError(f"predicted_speed_keep must be in [0, 1], got {self.predicted_speed_keep}")
         if not 0.0 < self.lane_width_alpha <= 1.0:
             raise ValueError(f"lane_width_alpha must be in (0, 1], got {self.lane_width_alpha}")
