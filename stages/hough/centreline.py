@@ -29,7 +29,6 @@ from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
 from .curves import Curve, grow_curve
-from .orientation import vote_weights
 from .vanishing import curve_rows
 
 __all__ = ["LineVotes", "find_centre", "line_of_xy", "refit", "shaped", "steer_row", "vote_lines"]
@@ -109,8 +108,10 @@ def vote_lines(edges: np.ndarray, params: HoughParams) -> LineVotes | None:
     bins = np.floor((bottom - x_min) / step).astype(np.int64)
     valid = (bins >= 0) & (bins < n_bins)
     flat = (np.arange(vps.size)[None, :] * n_bins + bins)[valid]
-    # Near rows weigh more: the line is wide and clear there, and every line crowds the far rows.
-    depth = vote_weights(edges, xs, ys, vps, y_h, dy, params.orientation_tolerance_deg)[valid]
+    # Near rows weigh more: the line is wide and clear there, and every line crowds the far rows. The
+    # pair's orientation test (``orientation``) is not applied: on the dashed carpet track it stopped
+    # the car at 3 m where it drives 20 m without, and it changed no count of the labelled frames.
+    depth = np.broadcast_to(((ys - y_h) / dy)[:, None], bins.shape)[valid]
     acc = np.bincount(flat, weights=depth, minlength=vps.size * n_bins).reshape(vps.size, n_bins)
     acc[:, 1:-1] += 0.5 * (acc[:, :-2] + acc[:, 2:])  # a bin's neighbours count half: tolerance
     max_lean = dy / math.tan(math.radians(_shallowest_deg(params)))

@@ -1,14 +1,14 @@
 """Which way each feature pixel's line runs, so that a pixel votes only for lines it lies along.
 
-The vanishing-point votes (``vanishing`` for a pair, ``centreline`` for one line) let every pixel
-vote for the line through it and each vanishing point, whatever the pixel's own neighbourhood looks
-like. A glossy floor's mirrored ceiling light leaves a short streak down its middle in the feature
-map, and that streak votes for a lane through every vanishing point; so does a patch of wood grain.
-A tape's pixels lie along the tape, and the tape points at its vanishing point. So each pixel's
-local direction is measured (the structure tensor of the map, a few pixels around it), and its vote
-for a line counts only where the line runs within a tolerance of that direction. Pixels whose
-neighbourhood has no clear direction (a lone dot, a junction, a dot of a dotted line) keep their
-votes: letting them vote for nothing lost TuSimple's dotted lanes (10 -> 5 of 10 dev frames).
+The lane pair's vanishing-point vote (``vanishing``) lets every pixel vote for the line through it
+and each vanishing point, whatever the pixel's own neighbourhood looks like. A glossy floor's
+mirrored ceiling light leaves a short streak down its middle in the feature map, and that streak
+votes for a lane through every vanishing point; so does a patch of wood grain. A tape's pixels lie
+along the tape, and the tape points at its vanishing point. So each pixel's local direction is
+measured (the structure tensor of the map, a few pixels around it), and its vote for a line counts
+only where the line runs within a tolerance of that direction. Pixels whose neighbourhood has no
+clear direction (a lone dot, a junction, a dot of a dotted line) keep their votes: letting them vote
+for nothing lost TuSimple's dotted lanes (10 -> 5 of 10 dev frames).
 
 Directions are carried as doubled angles (cos 2a, sin 2a), so that a line and its reverse agree and
 no trigonometry runs per vote: the agreement of two directions is cos 2(a - b), a dot product.
