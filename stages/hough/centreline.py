@@ -28,6 +28,7 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
+from ..pixels import set_pixels
 from .curves import Curve, grow_curve
 from .vanishing import curve_rows
 
@@ -93,7 +94,7 @@ def vote_lines(edges: np.ndarray, params: HoughParams) -> LineVotes | None:
     y_b = float(height - 1)
     y_h = params.horizon_fraction * (height - 1)
     dy = y_b - y_h
-    ys, xs = np.nonzero(edges)
+    ys, xs = set_pixels(edges)
     keep = ys > y_h + _NEAR_HORIZON * dy
     ys, xs = ys[keep].astype(np.float64), xs[keep].astype(np.float64)
     if xs.size == 0:

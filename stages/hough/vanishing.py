@@ -26,6 +26,7 @@ import numpy as np
 from lanepilot.base.schema.hough import HoughParams
 
 from ..lanes import Line
+from ..pixels import set_pixels
 from .curves import Curve, grow_curve
 from .orientation import vote_weights
 from .pairing import PairResult
@@ -155,7 +156,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
     y_b = float(height - 1)
     y_h = params.horizon_fraction * (height - 1)
     dy = y_b - y_h
-    ys, xs = np.nonzero(edges)
+    ys, xs = set_pixels(edges)
     keep = ys > y_h + _NEAR_HORIZON * dy
     ys, xs = ys[keep].astype(np.float64), xs[keep].astype(np.float64)
     empty = PairResult(None, None, 0, 0)

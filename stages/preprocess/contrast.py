@@ -25,6 +25,8 @@ import numpy as np
 
 from lanepilot.base.schema.preprocess import PreprocessParams
 
+from ..pixels import set_pixels
+
 MIN_WIDTH_SHARE = 0.3
 """Runs narrower than this share of the row's tape width are not tape (grout, cracks, seams)."""
 MAX_WIDTH_SHARE = 1.2
@@ -117,8 +119,8 @@ def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int)
     padded = np.zeros((lines, length + 2), np.int8)
     padded[:, 1:-1] = m
     steps = np.diff(padded, axis=1)
-    line_of_start, starts = np.nonzero(steps == 1)
-    _, ends = np.nonzero(steps == -1)
+    line_of_start, starts = set_pixels(steps == 1)
+    _, ends = set_pixels(steps == -1)
     run = ends - starts
     row = line_of_start if axis == 1 else starts
     keep = (run >= low[row]) & (run <= high[row]) & (starts > 0) & (ends < length)

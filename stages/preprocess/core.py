@@ -23,6 +23,8 @@ import numpy as np
 from lanepilot.base.schema.preprocess import PreprocessParams
 from lanepilot.stages.preprocess.contrast import contrast_lines
 
+from ..pixels import set_pixels
+
 __all__ = [
     "PreprocessParams",
     "Preprocessor",
@@ -97,8 +99,8 @@ def run_centres(mask: np.ndarray, min_width: int, max_width: int, *, drop_cut: b
     padded = np.zeros((height, width + 2), np.int8)
     padded[:, 1:-1] = mask != 0
     steps = np.diff(padded, axis=1)
-    start_rows, start_cols = np.nonzero(steps == 1)
-    _, end_cols = np.nonzero(steps == -1)
+    start_rows, start_cols = set_pixels(steps == 1)
+    _, end_cols = set_pixels(steps == -1)
     run = end_cols - start_cols
     keep = (run >= min_width) & (run <= max_width)
     if drop_cut:
