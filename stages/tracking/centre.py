@@ -26,7 +26,8 @@ import logging
 from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
 
 from ..lanes import Line
-from .core import LaneTrack, LaneTracker, PositionFilter, SideStatus, TrackOutput
+from .core import LaneTracker, PositionFilter, TrackOutput
+from .lanetrack import LaneTrack, SideStatus
 
 __all__ = ["CentreEdgeTracker", "CentreTracker", "make_tracker"]
 
