@@ -67,6 +67,7 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
     pixels pinned it down (False: the voted line, unsupported).
     """
     depth = np.clip((ys - y_h) / (y_b - y_h), 0.0, 1.0)
+    pinned = False
     for reach in (2.0 * tol, tol):
         expected = (ys - line.intercept) / line.slope
         miss = np.abs(xs - expected)
@@ -76,13 +77,13 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
         _, first = np.unique(ys[order], return_index=True)
         near = order[first]
         if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
-            return line, reach < 2.0 * tol
+            return line, pinned
         # Near rows weigh more: they are where the car is, and where a curve bends a straight line least.
         a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near])
         if a == 0.0:
-            return line, reach < 2.0 * tol
-        line = Line(1.0 / a, -b / a)
-    return line, True
+            return line, pinned
+        line, pinned = Line(1.0 / a, -b / a), True
+    return line, pinned
 
 
 def _strongest(score: np.ndarray, x: np.ndarray, vp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

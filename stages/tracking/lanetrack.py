@@ -21,6 +21,8 @@ moved. An active side whose detections are gated out ``restart_after_rejected`` 
 agreeing with each other restarts at once: the filter, not the lane, is wrong (an S-bend at 6 fps
 reverses a lane's motion within a few frames, and the constant-velocity prediction runs off the
 other way). A prediction that leaves the frame by more than a frame's width is dropped (lost) at once.
+Each frame a side is not measured it keeps only ``predicted_speed_keep`` of its speed in the image,
+so a run of gated-out frames in a turn cannot sweep the prediction, and the car, ever further.
 
 Curved lanes (``Curve``, from the ``curve`` lane model): the (rho, theta) filter tracks the lane's
 chord between the ROI's top and bottom rows, so everything above holds unchanged (the gate, the life
