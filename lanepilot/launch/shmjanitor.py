@@ -3,7 +3,8 @@
 A stage that exits normally removes its own segments; one that is killed cannot, and its segments
 (megabytes each) stay in /dev/shm, which on a Pi is RAM, until the next reboot. After a stage dies and
 when the launcher stops, a sweep on a thread of its own removes every Zenoh segment that appeared
-while the launcher ran and that no live process has mapped any more. A segment younger than a
+while the launcher ran and that no live process has mapped any more (at the last sweep, none but the
+launcher itself). A segment younger than a
 second is left alone, in case its creator has not mapped it yet. Removing the name never disturbs a
 process that still has the segment mapped; only the name goes.
 """
@@ -11,8 +12,10 @@ process that still has the segment mapped; only the name goes.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 log = logging.getLogger("launcher")
@@ -23,11 +26,13 @@ SUFFIX = ".zenoh"
 MIN_AGE_S = 1.0
 
 
-def mapped_segments() -> set[str]:
-    """Names of the /dev/shm files any live process has mapped."""
+def mapped_segments(pids: Iterable[int] | None = None, exclude: frozenset[int] = frozenset()) -> set[str]:
+    """Names of the /dev/shm files the live processes ``pids`` (by default every one but ``exclude``)
+    have mapped."""
     names: set[str] = set()
-    for entry in PROC.iterdir():
-        if not entry.name.isdigit():
+    entries = (PROC / str(pid) for pid in pids) if pids is not None else PROC.iterdir()
+    for entry in entries:
+        if not entry.name.isdigit() or int(entry.name) in exclude:
             continue
         try:
             maps = (entry / "maps").read_text()
@@ -39,7 +44,9 @@ def mapped_segments() -> set[str]:
     return names
 
 
-def orphaned_segments(since_wall_s: float, now_wall_s: float, min_age_s: float = MIN_AGE_S) -> list[Path]:
+def orphaned_segments(since_wall_s: float, now_wall_s: float, min_age_s: float = MIN_AGE_S,
+                      exclude: frozenset[int] = frozenset()) -> list[Path]:
+    """Zenoh segments that appeared in the window and that no live process (but ``exclude``) maps."""
     candidates = []
     try:
         entries = list(SHM.iterdir())
@@ -56,7 +63,7 @@ def orphaned_segments(since_wall_s: float, now_wall_s: float, min_age_s: float =
             candidates.append(entry)
     if not candidates:
         return []
-    mapped = mapped_segments()
+    mapped = mapped_segments(exclude=exclude)
     return [c for c in candidates if c.name not in mapped]
 
 
@@ -83,21 +90,26 @@ class ShmJanitor:
                 return
             self._again.clear()
 
-    def sweep(self, min_age_s: float = MIN_AGE_S) -> list[str]:
+    def sweep(self, min_age_s: float = MIN_AGE_S, exclude: frozenset[int] = frozenset()) -> list[str]:
         removed = []
-        for path in orphaned_segments(self.started_wall_s, time.time(), min_age_s):
+        for path in orphaned_segments(self.started_wall_s, time.time(), min_age_s, exclude):
             try:
                 path.unlink()
             except OSError:
                 continue
             removed.append(path.name)
         if removed:
-            log.info("removed %d shared-memory segment(s) left by a killed process", len(removed))
+            log.info("removed %d shared-memory segment(s) no process of the run maps any more", len(removed))
             self.removed.extend(removed)
         return removed
 
     def close(self) -> None:
-        """The last sweep, once every process of the run is gone."""
+        """The last sweep, once every process of the run is gone but the launcher.
+
+        The launcher's own mappings do not count: Zenoh keeps every segment a process has mapped, its
+        peers' too, until the process exits, so a killed stage's segment would otherwise be held past
+        this sweep by the launcher alone and be left when it exits.
+        """
         if self._thread is not None:
             self._thread.join(5.0)
-        self.sweep(min_age_s=0.0)
+        self.sweep(min_age_s=0.0, exclude=frozenset({os.getpid()}))

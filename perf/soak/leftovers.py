@@ -1,7 +1,8 @@
 """What a run may leave behind, and must not: processes and Zenoh shared-memory segments.
 
-A segment is left behind when it appeared during the run and, once the run is over, no live process
-maps it (other Zenoh programs on the machine keep theirs mapped, so they are never counted).
+A segment is left behind when it appeared during the run, a process of the run was seen to map it, and
+once the run is over no live process maps it. Other Zenoh programs on a shared machine create and
+abandon segments of their own while a soak runs; those were never mapped by the run, so they never count.
 """
 
 from __future__ import annotations
@@ -18,8 +19,9 @@ def zenoh_segments() -> set[str]:
         return set()
 
 
-def leaked_segments(before: set[str]) -> list[str]:
-    new = zenoh_segments() - before
+def leaked_segments(before: set[str], ours: set[str]) -> list[str]:
+    """Segments of the run (``ours``: seen mapped by its processes) that are new, still there and unmapped."""
+    new = (zenoh_segments() - before) & ours
     return sorted(new - mapped_segments()) if new else []
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lanepilot.launch.serialguard import process_state
+from lanepilot.launch.shmjanitor import mapped_segments
 from lanepilot.perf.procfs import LAUNCHER, children, cpu_seconds, footprint_kb, role_of
 
 PROC = Path("/proc")
@@ -47,6 +48,9 @@ class Reading:
 class ResourceLog:
     readings: list[Reading] = field(default_factory=list)
     pids_seen: dict[int, str] = field(default_factory=dict)
+    segments_mapped: set[str] = field(default_factory=set)
+    """Every /dev/shm name a process of the run was seen to map: a segment left at
+    the end counts against the run only if it is one of these, never another program's on the machine."""
 
 
 def descendants(pid: int) -> list[int]:
@@ -155,10 +159,7 @@ class ResourceSampler:
 
     def sample(self) -> Reading | None:
         now = time.monotonic()
-        pids = boards_tree(self.launchers)
-        with self._lock:
-            for role, pid in pids.items():
-                self.log.pids_seen.setdefault(pid, role)
+        pids = self._note(boards_tree(self.launchers))
         processes = {role: r for role, pid in pids.items() if (r := read_process(pid)) is not None}
         if not processes:
             return None
@@ -170,10 +171,16 @@ class ResourceSampler:
         return reading
 
     def note_pids(self) -> None:
-        """Record the tree now (before a fault kills a process, so its pid is checked at the end)."""
+        """Record the tree now (before a fault kills a process, so its pid and segments are checked at the end)."""
+        self._note(boards_tree(self.launchers))
+
+    def _note(self, pids: dict[str, int]) -> dict[str, int]:
+        segments = mapped_segments(pids.values())
         with self._lock:
-            for role, pid in boards_tree(self.launchers).items():
+            for role, pid in pids.items():
                 self.log.pids_seen.setdefault(pid, role)
+            self.log.segments_mapped |= segments
+        return pids
 
     def stop(self) -> ResourceLog:
         self._stop.set()

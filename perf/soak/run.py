@@ -19,15 +19,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lanepilot.base.lifecycle import StopFlag
-from lanepilot.base.schema.bus import BusConfig
-from lanepilot.bus.session import open_stage_session
 from lanepilot.perf.soak.agent import RemoteProbe
 from lanepilot.perf.soak.arduino import VirtualArduino, WireLog
 from lanepilot.perf.soak.chaos import Chaos, ChaosError, FaultRecord
 from lanepilot.perf.soak.faults import Schedule
 from lanepilot.perf.soak.leftovers import leaked_segments, orphans, zenoh_segments
 from lanepilot.perf.soak.pipeline import Pipeline, start_single, start_two_boards
-from lanepilot.perf.soak.probe import Probe, counts_by_stage
+from lanepilot.perf.soak.probe import counts_by_stage
 from lanepilot.perf.soak.resources import ResourceLog, ResourceSampler
 from lanepilot.sim.firmware import host_library
 
@@ -121,27 +119,26 @@ def soak(options: SoakOptions, out: Path) -> SoakRun:
         arduino.close()
     time.sleep(SETTLE_S)
     left = orphans(resources.pids_seen)
+    leaked = leaked_segments(segments_before, resources.segments_mapped)
     pipeline.close()
     return SoakRun(options, started, armed_s, ended, code, arduino.log, resources, records, trace, left,
-                   leaked_segments(segments_before), malformed, garbage_sent, pipeline.log_tail(), stop.is_set())
+                   leaked, malformed, garbage_sent, pipeline.log_tail(), stop.is_set())
 
 
 @contextlib.contextmanager
-def _probe(pipeline: Pipeline) -> Iterator[Probe | RemoteProbe]:
-    """The soak's client on the car's bus: in this process on one board, an agent inside board B on two."""
-    if pipeline.lab is not None:
-        remote = RemoteProbe(pipeline.agent_argv())
-        try:
-            yield remote
-        finally:
-            remote.close()
-        return
-    with open_stage_session(BusConfig(router_endpoint=pipeline.endpoint)) as session:
-        probe = Probe(session, pipeline.vehicle)
-        try:
-            yield probe
-        finally:
-            probe.close()
+def _probe(pipeline: Pipeline) -> Iterator[RemoteProbe]:
+    """The soak's client on the car's bus: an agent process (inside board B on two boards).
+
+    Never this process: Zenoh keeps the segments a process has mapped from others until it exits, so a
+    probe here would still map a killed stage's segment when the launcher's janitor makes its last
+    sweep, and let go of it only after, leaving it in /dev/shm as if the run had leaked it. The agent
+    exits before the pipeline stops.
+    """
+    remote = RemoteProbe(pipeline.agent_argv())
+    try:
+        yield remote
+    finally:
+        remote.close()
 
 
 def _drive(options: SoakOptions, pipeline: Pipeline, chaos: Chaos, sampler: ResourceSampler, started: float,

@@ -1,4 +1,4 @@
-"""The launcher's janitor removes Zenoh segments nobody maps any more, and only those."""
+"""The launcher's janitor removes Zenoh segments nobody maps any more (at the end: but itself), and only those."""
 
 from __future__ import annotations
 
@@ -54,3 +54,13 @@ def test_the_last_sweep_also_takes_young_segments(segments: list[Path]) -> None:
     young = _segment(segments, age_s=0.0)
     janitor.close()
     assert not young.exists()
+
+
+def test_the_last_sweep_does_not_count_the_launchers_own_mappings(segments: list[Path]) -> None:
+    janitor = ShmJanitor()
+    janitor.started_wall_s -= 10.0
+    held_by_us = _segment(segments, age_s=3.0)
+    with held_by_us.open("r+b") as handle, mmap.mmap(handle.fileno(), 4096):
+        assert held_by_us.name not in janitor.sweep(min_age_s=0.0)
+        janitor.close()
+        assert not held_by_us.exists()
