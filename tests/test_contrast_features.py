@@ -99,3 +99,20 @@ def test_a_piece_of_tape_the_frame_cuts_is_kept_where_a_spot_like_it_is_dropped(
     edges = contrast_lines(image[120:], 120, HEIGHT, PARAMS)
     ys, xs = np.nonzero(edges)
     assert xs.size > 0 and np.all(xs < 40), sorted(set(xs.tolist()))
+
+
+def test_a_near_dash_is_tape_where_a_spot_as_big_is_dropped() -> None:
+    """A centre line's near dash, foreshortened by a low camera, is as short and fat as a spot of glare
+    (shorter than two tape widths, its bounding box about square); its straight sides tell it from one."""
+    row, width = 190, float(tape_widths(190, 1, HEIGHT, PARAMS)[0])
+    half_h = int(round(0.65 * width))
+    top, bottom = row - half_h, row + half_h
+    top_half, bottom_half = (0.45 * float(tape_widths(y, 1, HEIGHT, PARAMS)[0]) for y in (top, bottom))
+    dash = [(90 - top_half, top), (90 + top_half, top), (90 + bottom_half, bottom), (90 - bottom_half, bottom)]
+    image = _floor((90, 90, 90))
+    cv2.fillPoly(image, [np.round(np.array(dash)).astype(np.int32)], (230, 230, 230))  # narrower far away
+    cv2.circle(image, (230, row), half_h, (230, 230, 230), -1)
+    edges = contrast_lines(image[120:], 120, HEIGHT, PARAMS)
+    ys, xs = np.nonzero(edges)
+    assert np.any(xs < 140), "the dash was dropped"
+    assert not np.any(xs > 180), "the spot was kept"

@@ -37,6 +37,8 @@ ELONGATION = 2.0
 """A part of the map shorter than this many tape widths (at its middle row) is a spot, not tape..."""
 ROUND = 1.6
 """... when it is also about as tall as it is wide (its bounding box within this ratio): a spot."""
+FLAT_SIDED = 0.9
+"""... unless its rows are this even in width (the mean row of the widest): a band cut square, not round."""
 SIDE_BOX = 7
 """The floor beside the tape is read as a 7x7 mean, so wood grain and carpet tufts average out."""
 
@@ -84,13 +86,28 @@ def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold
 _CHANNEL_SUM = np.ones((1, 3), np.float32)
 
 
-def _not_glare(mask: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> np.ndarray:
+def _flat_sided(across: np.ndarray, tape: np.ndarray) -> bool:
+    """A part whose rows are about equally wide for their distance: a piece of tape with two sides
+    that meet at the horizon (a near dash, foreshortened to a short, fat trapezoid), not a round spot.
+
+    ``across`` is the part's pixels found across the rows, in its bounding box, and ``tape`` the
+    tape width of each of its rows. Down a disc or an ellipse the row widths average pi / 4 of the
+    widest row; down a band cut square they stay at its width, in the perspective's proportion.
+    ``FLAT_SIDED`` lies between, with the blurred first and last rows left out.
+    """
+    widths = np.count_nonzero(across, axis=1) / tape
+    widths = widths[widths > 0][1:-1]  # the end rows are cut by the edge's blur, on a band as on a spot
+    return widths.size >= 3 and float(widths.mean()) >= FLAT_SIDED * float(widths.max())
+
+
+def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> np.ndarray:
     """``mask`` without its glare: connected parts no longer than ``ELONGATION`` tape widths (at their
-    middle row), about as tall as they are wide (``ROUND``), and whole in the frame.
+    middle row), about as long one way as the other (``ROUND``), and whole in the frame.
 
     A light's reflection in a glossy floor is a round spot about a tape wide: it passes the band test
     across and down alike. Tape, even a worn stub of it, is a band: longer than a tape is wide, or at
-    least longer one way than the other.
+    least longer one way than the other. A centre line's near dash, seen from a low camera, is as
+    short and fat as a spot, but its sides are straight (``_flat_sided``), and it is kept.
     """
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.view(np.uint8), connectivity=8)
     if count <= 1:
@@ -104,8 +121,15 @@ def _not_glare(mask: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> n
     # is pulled inwards (the outer side is read inside the tape), which calibration, fitting lines on
     # a straight, cannot afford.
     cut = ((left == 0) | (left + w >= mask.shape[1]) | (top == 0)) if keep_cut else np.zeros(count, bool)
-    drop = (extent < ELONGATION * widths[middle]) & (extent < ROUND * side) & ~cut
+    long_width = ELONGATION * widths[middle]
+    drop = (extent < long_width) & (extent < ROUND * side) & ~cut
     drop[0] = False
+    # Parts smaller than a tape is wide are dropped unmeasured: neither a dash nor a stub is that small.
+    for part in np.flatnonzero(drop & (extent >= widths[middle])):
+        left_, top_, w_, h_ = (int(v) for v in stats[part, :4])
+        rows, cols = slice(top_, top_ + h_), slice(left_, left_ + w_)
+        if _flat_sided((labels[rows, cols] == part) & across[rows, cols], widths[rows]):
+            drop[part] = False
     if not drop.any():
         return mask
     return mask & ~drop[labels]
@@ -145,7 +169,7 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
 
     across = _band_mask(lab, sample(lx, ly), sample(rx, ry), threshold)
     along = _band_mask(lab, sample(ux, uy), sample(dx, dy), threshold)
-    kept = _not_glare(across | along, widths, params.contrast_keep_cut)
+    kept = _not_glare(across | along, across, widths, params.contrast_keep_cut)
     across &= kept
     along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
