@@ -6,12 +6,16 @@ Each frame is painted (tests/centreline_scenes.py) and turned into the default p
 
 from __future__ import annotations
 
+import dataclasses
+
+import cv2
 import numpy as np
 import pytest
 
 from lanepilot.base.messages import Edges, Lanes
 from lanepilot.base.schema.lanes import LANE_MODELS
 from lanepilot.stages.hough.core import detect_lanes
+from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.hough.step import HoughStep
 from tests.centreline_scenes import BLUE, GREEN, WHITE, YELLOW, H, Painted, config, draw, features, horizon
 
@@ -119,3 +123,18 @@ def test_the_pair_model_is_unchanged() -> None:
         slope, intercept = getattr(msg, f"{side}_slope"), getattr(msg, f"{side}_intercept")
         for y in (top, H - 1):
             assert (y - intercept) / slope == pytest.approx(line.x_at(y), abs=1e-6)
+
+
+def test_one_line_stays_straight_unless_its_model_is_curve() -> None:
+    """The pair's lanes bend (``lane_model = "curve"``); one line's do only with ``centre_lane_model``."""
+    image = draw([], CFG)
+    rows = np.arange(int(horizon(CFG)) + 20, H)
+    bend = 160 + 60 * ((H - 1 - rows) / (H - 1 - rows[0])) ** 2  # a line bending right towards the far end
+    points = np.column_stack([bend, rows]).round().astype(np.int32)
+    cv2.polylines(image, [points], False, WHITE, 8)
+    edges, top = features(image, CFG)
+    assert CFG.hough.lane_model == "curve" and CFG.hough.centre_lane_model == "line"
+    straight = detect_lanes(edges, CFG.hough, top, "centre").centre
+    bent = detect_lanes(edges, dataclasses.replace(CFG.hough, centre_lane_model="curve"), top, "centre").centre
+    assert straight is not None and not isinstance(straight, Curve)
+    assert isinstance(bent, Curve) and abs(bent.bow) > 2.0

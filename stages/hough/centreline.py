@@ -13,7 +13,7 @@ from where the car keeps it (``expected_x`` at the row the car steers by; judged
 where lines lie furthest apart): another line beside it (a track's edge) must earn being followed
 with far more paint. The line must be steeper than the
 shallowest lane the camera's angle bands allow. The voted line is refitted by weighted least squares
-to its own pixels, one per row, and with ``lane_model = "curve"`` grown into a curve as a pair's lines
+to its own pixels, one per row, and with ``centre_lane_model = "curve"`` grown into a curve as a pair's lines
 are. Lines are fitted as x(y), so a line straight under the camera (vertical in the image) is no
 special case; it is handed on as a ``Line`` of very large slope.
 """
@@ -144,10 +144,10 @@ def refit(votes: LineVotes, line: Line, tol: float) -> Line:
 
 
 def shaped(votes: LineVotes, line: Line, params: HoughParams, roi_top: int | None) -> Line:
-    """The refitted line, grown into a curve over its pixels with the ``curve`` lane model."""
+    """The refitted line, grown into a curve over its pixels with ``centre_lane_model = "curve"``."""
     tol = params.cluster_tolerance * votes.width
     line = refit(votes, line, tol)
-    if params.lane_model != "curve":
+    if params.centre_lane_model != "curve":
         return line
     rows = curve_rows(votes.height, params, roi_top)
     max_bow = params.curve_max_bow * votes.width

@@ -75,6 +75,9 @@ class HoughParams:
     may lie off its chord between the ROI's top and bottom rows, as a fraction of the width (a low
     camera in a tight turn sees tape bend far more than a high one sees a highway bend). The bow also
     has a prior of half that, so that a few stray pixels cannot bend a straight lane.
+    ``centre_lane_model`` is the same choice for the one-line models' lines (``centreline``): a line
+    with no partner has no second line to check its bend against, and a curve grown over a dashed or
+    worn line's pieces strays where a straight line does not (docs/detector.md).
 
     ``orientation_tolerance_deg`` > 0 (``vp``, ours, see ``orientation``) lets a pixel vote only for
     lines that run within that angle of its own neighbourhood's direction: a glare spot's streak or
@@ -104,6 +107,7 @@ class HoughParams:
     width_prior: float = 0.0  # ours ("vp"), off: weight of a Gaussian lane-width prior centred on the range
     lane_model: str = "line"  # the paper's straight lines; "curve" is ours ("vp" only)
     curve_max_bow: float = 0.1  # ours ("curve"): lanes may bow this much (of the width) off their chord
+    centre_lane_model: str = "line"  # ours: the one-line models' lines ("centre", "centre+edge"); "curve" bends them
     orientation_tolerance_deg: float = 0.0  # ours ("vp"), off: a pixel votes for lines within this of its direction
 
     def __post_init__(self) -> None:
@@ -128,6 +132,9 @@ class HoughParams:
             raise ValueError("vp_tolerance and min_support must be >= 0, cluster_tolerance > 0")
         if self.lane_model not in LANE_MODELS:
             raise ValueError(f"lane_model must be one of {', '.join(LANE_MODELS)}, got {self.lane_model!r}")
+        if self.centre_lane_model not in LANE_MODELS:
+            raise ValueError(f"centre_lane_model must be one of {', '.join(LANE_MODELS)}, "
+                             f"got {self.centre_lane_model!r}")
         if not 0.0 <= self.curve_max_bow <= 1.0:
             raise ValueError(f"curve_max_bow must be in [0, 1], got {self.curve_max_bow}")
         if not 0.0 <= self.orientation_tolerance_deg < 90.0:
