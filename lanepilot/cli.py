@@ -54,7 +54,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         return run_in_process(config, trace=args.trace, status=not args.quiet)
     return Launcher(config, board=board, trace=args.trace, status=not args.quiet,
-                    companions=frozenset(getattr(args, "companions", ()))).run()
+                    companions=frozenset(getattr(args, "companions", ())), exits_after=True).run()
 
 
 def cmd_config(args: argparse.Namespace) -> int:

@@ -68,7 +68,9 @@ class LaunchError(RuntimeError):
 
 class Launcher:
     def __init__(self, config: AppConfig, board: str = "single", trace: Path | None = None,
-                 status: bool = True, companions: frozenset[str] = frozenset()) -> None:
+                 status: bool = True, companions: frozenset[str] = frozenset(), exits_after: bool = False) -> None:
+        """``exits_after``: the process ends when the run does (``lanepilot run``), so the shared-memory
+        janitor's last sweep may ignore what this process itself maps (``ShmJanitor``)."""
         self.launched_at = process_started_monotonic()
         self.first_spawn_at = self.launched_at
         self.go_at: float | None = None
@@ -97,7 +99,7 @@ class Launcher:
         self.stages = [Managed(s) for s in specs]
         self.stop_flag = StopFlag()
         self.exit_code = 0
-        self.janitor = ShmJanitor()
+        self.janitor = ShmJanitor(ignore_own_mappings=exits_after)
 
     def _spawn(self, managed: Managed, gated: bool = False) -> None:
         """Start one process; a ``gated`` source waits for ``_open_gate`` before its first frame."""

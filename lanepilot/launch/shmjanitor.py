@@ -3,8 +3,8 @@
 A stage that exits normally removes its own segments; one that is killed cannot, and its segments
 (megabytes each) stay in /dev/shm, which on a Pi is RAM, until the next reboot. After a stage dies and
 when the launcher stops, a sweep on a thread of its own removes every Zenoh segment that appeared
-while the launcher ran and that no live process has mapped any more (at the last sweep, none but the
-launcher itself). A segment younger than a
+while the launcher ran and that no live process has mapped any more (at the last sweep of
+``lanepilot run``, none but the launcher itself, which exits next). A segment younger than a
 second is left alone, in case its creator has not mapped it yet. Removing the name never disturbs a
 process that still has the segment mapped; only the name goes.
 """
@@ -68,7 +68,13 @@ def orphaned_segments(since_wall_s: float, now_wall_s: float, min_age_s: float =
 
 
 class ShmJanitor:
-    def __init__(self) -> None:
+    """``ignore_own_mappings``: this process exits when the launcher stops (``lanepilot run``), so
+    what it maps itself dies with it and does not count at the last sweep. A process that goes on
+    must count them: the simulator runs one pipeline after another in one process, and its own
+    session's segments (its frames) are mapped by it alone between runs."""
+
+    def __init__(self, ignore_own_mappings: bool = False) -> None:
+        self.ignore_own_mappings = ignore_own_mappings
         self.started_wall_s = time.time()
         self.removed: list[str] = []
         self._thread: threading.Thread | None = None
@@ -106,10 +112,10 @@ class ShmJanitor:
     def close(self) -> None:
         """The last sweep, once every process of the run is gone but the launcher.
 
-        The launcher's own mappings do not count: Zenoh keeps every segment a process has mapped, its
-        peers' too, until the process exits, so a killed stage's segment would otherwise be held past
-        this sweep by the launcher alone and be left when it exits.
+        With ``ignore_own_mappings`` the launcher's own mappings do not count: Zenoh keeps every
+        segment a process has mapped, its peers' too, until the process exits, so a killed stage's
+        segment would otherwise be held past this sweep by the launcher alone and be left when it exits.
         """
         if self._thread is not None:
             self._thread.join(5.0)
-        self.sweep(min_age_s=0.0, exclude=frozenset({os.getpid()}))
+        self.sweep(min_age_s=0.0, exclude=frozenset({os.getpid()}) if self.ignore_own_mappings else frozenset())

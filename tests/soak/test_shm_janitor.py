@@ -56,11 +56,13 @@ def test_the_last_sweep_also_takes_young_segments(segments: list[Path]) -> None:
     assert not young.exists()
 
 
-def test_the_last_sweep_does_not_count_the_launchers_own_mappings(segments: list[Path]) -> None:
-    janitor = ShmJanitor()
+@pytest.mark.parametrize("exits_after", [True, False], ids=["lanepilot run", "the simulator"])
+def test_the_last_sweep_counts_the_launchers_own_mappings_unless_it_exits_next(segments: list[Path],
+                                                                              exits_after: bool) -> None:
+    janitor = ShmJanitor(ignore_own_mappings=exits_after)
     janitor.started_wall_s -= 10.0
     held_by_us = _segment(segments, age_s=3.0)
     with held_by_us.open("r+b") as handle, mmap.mmap(handle.fileno(), 4096):
         assert held_by_us.name not in janitor.sweep(min_age_s=0.0)
         janitor.close()
-        assert not held_by_us.exists()
+        assert held_by_us.exists() is not exits_after
