@@ -120,12 +120,14 @@ def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cu
     # view, seen only as a short piece in a corner: kept (``keep_cut``). Its centreline near the edge
     # is pulled inwards (the outer side is read inside the tape), which calibration, fitting lines on
     # a straight, cannot afford.
-    cut = ((left == 0) | (left + w >= mask.shape[1]) | (top == 0)) if keep_cut else np.zeros(count, bool)
+    touches = (left == 0) | (left + w >= mask.shape[1]) | (top == 0)
+    cut = touches if keep_cut else np.zeros(count, bool)
     long_width = ELONGATION * widths[middle]
     drop = (extent < long_width) & (extent < ROUND * side) & ~cut
     drop[0] = False
-    # Parts smaller than a tape is wide are dropped unmeasured: neither a dash nor a stub is that small.
-    for part in np.flatnonzero(drop & (extent >= widths[middle])):
+    # Only whole parts are measured for straight sides (a cut one's rows are cut too), and none smaller
+    # than a tape is wide: neither a dash nor a stub is that small.
+    for part in np.flatnonzero(drop & ~touches & (extent >= widths[middle])):
         left_, top_, w_, h_ = (int(v) for v in stats[part, :4])
         rows, cols = slice(top_, top_ + h_), slice(left_, left_ + w_)
         if _flat_sided((labels[rows, cols] == part) & across[rows, cols], widths[rows]):
