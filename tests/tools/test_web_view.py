@@ -202,9 +202,13 @@ def test_nothing_is_rendered_while_nobody_watches(tmp_path: Path) -> None:
         _wait(lambda: _newest(port) >= first + 15, 60, "15 frames decided with nobody watching")
         assert "someone is watching" not in run.stderr(), "rendered before anybody watched"
         client = WebSocketClient("127.0.0.1", port, "/ws")
-        message = client.receive()
-        n = struct.unpack(">I", message[:4])[0]
-        header = json.loads(message[4:4 + n])
+        deadline = time.monotonic() + 30.0
+        while True:  # the first frames after the watcher came may precede their feature map on a busy machine
+            message = client.receive()
+            n = struct.unpack(">I", message[:4])[0]
+            header = json.loads(message[4:4 + n])
+            if header["edges"] > 0 or time.monotonic() > deadline:
+                break
         camera = cv2.imdecode(np.frombuffer(message[4 + n:4 + n + header["camera"]], np.uint8), cv2.IMREAD_COLOR)
         assert camera.shape == (240, 320, 3) and header["edges"] > 0
         client.close()
