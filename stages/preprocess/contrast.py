@@ -19,6 +19,7 @@ numpy/OpenCV on the ROI's rows.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -53,20 +54,54 @@ def tape_widths(top: int, rows: int, height: int, params: PreprocessParams) -> n
     return params.line_max_width_px * share
 
 
+@dataclass(frozen=True)
+class _Reach:
+    """How far each ROI row looks to either side: its tape width, runs of rows sharing one reach
+    (``(reach, first, stop)``; the widths fall row by row, so the runs are few), and each row's
+    rows a reach above and below, clipped to the ROI."""
+
+    widths: np.ndarray
+    runs: tuple[tuple[int, int, int], ...]
+    above: np.ndarray
+    below: np.ndarray
+
+    def left(self, image: np.ndarray) -> np.ndarray:
+        """Each pixel's sample a reach to its left (the first column where that leaves the image)."""
+        out = np.empty_like(image)
+        width = image.shape[1]
+        for reach, first, stop in self.runs:
+            r = min(reach, width)
+            out[first:stop, r:] = image[first:stop, : width - r]
+            out[first:stop, :r] = image[first:stop, :1]
+        return out
+
+    def right(self, image: np.ndarray) -> np.ndarray:
+        """Each pixel's sample a reach to its right (the last column where that leaves the image)."""
+        out = np.empty_like(image)
+        width = image.shape[1]
+        for reach, first, stop in self.runs:
+            r = min(reach, width)
+            out[first:stop, : width - r] = image[first:stop, r:]
+            out[first:stop, width - r :] = image[first:stop, width - 1 :]
+        return out
+
+
 @functools.lru_cache(maxsize=8)
-def _sides(top: int, rows: int, width: int, height: int, params: PreprocessParams) -> tuple[np.ndarray, ...]:
-    """``cv2.remap`` maps (x, y pairs, float32) to the left, right, upper and lower samples of every
-    pixel, a row's reach away; and the rows' tape widths."""
+def _reach(top: int, rows: int, height: int, params: PreprocessParams) -> _Reach:
+    """The ROI rows' reach, ``round(0.75 w(y) + 1)`` pixels for a tape ``w(y)`` wide, cached per geometry.
+
+    Sampling is plain slicing: a shift per run of rows across, a row gather down (about a quarter of
+    ``cv2.remap``'s time with the same nearest-pixel samples)."""
     widths = tape_widths(top, rows, height, params)
-    reach = np.round(0.75 * widths + 1)[:, None]
-    cols = np.broadcast_to(np.arange(width, dtype=np.float64)[None, :], (rows, width))
-    r = np.broadcast_to(np.arange(rows, dtype=np.float64)[:, None], (rows, width))
-    maps = []
-    for x, y in ((cols - reach, r), (cols + reach, r), (cols, r - reach), (cols, r + reach)):
-        maps += [np.clip(x, 0, width - 1).astype(np.float32), np.clip(y, 0, rows - 1).astype(np.float32)]
-    for a in maps:
+    reach = np.round(0.75 * widths + 1).astype(np.intp)
+    starts = np.flatnonzero(np.diff(reach, prepend=-1))
+    stops = np.append(starts[1:], rows)
+    runs = tuple((int(reach[a]), int(a), int(b)) for a, b in zip(starts, stops, strict=True))
+    index = np.arange(rows)
+    above, below = np.clip(index - reach, 0, rows - 1), np.clip(index + reach, 0, rows - 1)
+    for a in (widths, above, below):
         a.flags.writeable = False
-    return (*maps, widths)
+    return _Reach(widths, runs, above, below)
 
 
 def _band_mask(lab: np.ndarray, first: np.ndarray, second: np.ndarray, threshold: float) -> np.ndarray:
@@ -162,15 +197,12 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
         colour = cv2.GaussianBlur(colour, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
     lab = cv2.cvtColor(colour, cv2.COLOR_BGR2LAB)
     floor = cv2.blur(lab, (SIDE_BOX, SIDE_BOX))
-    rows, width = lab.shape[:2]
-    lx, ly, rx, ry, ux, uy, dx, dy, widths = _sides(top, rows, width, height, params)
+    reach = _reach(top, lab.shape[0], height, params)
+    widths = reach.widths
     threshold = params.contrast_min_distance
 
-    def sample(mx: np.ndarray, my: np.ndarray) -> np.ndarray:
-        return cv2.remap(floor, mx, my, cv2.INTER_NEAREST)
-
-    across = _band_mask(lab, sample(lx, ly), sample(rx, ry), threshold)
-    along = _band_mask(lab, sample(ux, uy), sample(dx, dy), threshold)
+    across = _band_mask(lab, reach.left(floor), reach.right(floor), threshold)
+    along = _band_mask(lab, floor[reach.above], floor[reach.below], threshold)
     kept = _not_glare(across | along, across, widths, params.contrast_keep_cut)
     across &= kept
     along &= kept
