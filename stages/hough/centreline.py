@@ -30,6 +30,7 @@ from lanepilot.base.schema.hough import HoughParams
 from ..lanes import Line
 from ..pixels import set_pixels
 from .curves import Curve, grow_curve
+from .linefit import pixels_near, weighted_line
 from .vanishing import curve_rows
 
 __all__ = ["LineVotes", "find_centre", "line_of_xy", "refit", "shaped", "steer_row", "vote_lines"]
@@ -129,17 +130,13 @@ def refit(votes: LineVotes, line: Line, tol: float) -> Line:
     xs, ys, y_h, y_b = votes.xs, votes.ys, votes.y_h, votes.y_b
     depth = np.clip((ys - y_h) / (y_b - y_h), 0.0, 1.0)
     for reach in (2.0 * tol, tol):
-        expected = (ys - line.intercept) / line.slope
-        miss = np.abs(xs - expected)
-        near = np.flatnonzero(miss <= np.maximum(1.0, reach * depth))
-        # One pixel per row, the nearest: a stop line crossing the line must not outvote it.
-        order = near[np.lexsort((miss[near], ys[near]))]
-        _, first = np.unique(ys[order], return_index=True)
-        near = order[first]
+        near = pixels_near(xs, ys, line, reach * depth)
         if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
             return line
-        lean, offset = np.polyfit(ys[near], xs[near], 1, w=depth[near])
-        line = line_of_xy(float(lean), float(offset))
+        fit = weighted_line(ys[near], xs[near], depth[near])
+        if fit is None:
+            return line
+        line = line_of_xy(*fit)
     return line
 
 

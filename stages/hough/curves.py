@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..lanes import Line
+from .linefit import nearest_per_row
 
 __all__ = ["Curve", "fit_curve", "grow_curve"]
 
@@ -160,16 +161,6 @@ def _chord(
     return (r0 * e - b * r1) / det, (a * r1 - b * r0) / det, bow
 
 
-def _nearest_per_row(miss: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """Indices of the pixel nearest the model in each row."""
-    order = np.lexsort((miss, ys))
-    rows = ys[order]
-    first = np.empty(rows.size, bool)
-    first[0] = True
-    np.not_equal(rows[1:], rows[:-1], out=first[1:])
-    return order[first]
-
-
 def _median(values: np.ndarray) -> float:
     """The (upper) median by a sort, far cheaper than ``np.median`` for a few hundred values."""
     return float(np.sort(values)[values.size // 2])
@@ -224,7 +215,7 @@ def grow_curve(
         if inside.size == 0:
             continue
         # One pixel per row, the nearest: an edge crossing the line must not outvote it.
-        inside = inside[_nearest_per_row(miss[inside], ys[band][inside])]
+        inside = inside[nearest_per_row(miss[inside], ys[band][inside])]
         picked = cuts[k + 1] + inside
         taken.append(picked)
         count += picked.size

@@ -28,6 +28,7 @@ from lanepilot.base.schema.hough import HoughParams
 from ..lanes import Line
 from ..pixels import set_pixels
 from .curves import Curve, grow_curve
+from .linefit import pixels_near, weighted_line
 from .orientation import vote_weights
 from .pairing import PairResult
 
@@ -69,19 +70,14 @@ def _refit(xs: np.ndarray, ys: np.ndarray, line: Line, y_h: float, y_b: float, t
     depth = np.clip((ys - y_h) / (y_b - y_h), 0.0, 1.0)
     pinned = False
     for reach in (2.0 * tol, tol):
-        expected = (ys - line.intercept) / line.slope
-        miss = np.abs(xs - expected)
-        near = np.flatnonzero(miss <= np.maximum(1.0, reach * depth))
-        # One pixel per row, the nearest: a horizontal edge crossing the line must not outvote it.
-        order = near[np.lexsort((miss[near], ys[near]))]
-        _, first = np.unique(ys[order], return_index=True)
-        near = order[first]
+        near = pixels_near(xs, ys, line, reach * depth)
         if near.size < _REFIT_MIN_PIXELS or np.ptp(ys[near]) < _REFIT_MIN_SPAN * (y_b - y_h):
             return line, pinned
         # Near rows weigh more: they are where the car is, and where a curve bends a straight line least.
-        a, b = np.polyfit(ys[near], xs[near], 1, w=depth[near])
-        if a == 0.0:
+        fit = weighted_line(ys[near], xs[near], depth[near])
+        if fit is None or fit[0] == 0.0:
             return line, pinned
+        a, b = fit
         line, pinned = Line(1.0 / a, -b / a), True
     return line, pinned
 
