@@ -283,6 +283,22 @@ def _canny_ours(image: np.ndarray, params: PreprocessParams, out: np.ndarray | N
     return edges
 
 
+LAB_FEATURES = ("color", "contrast")
+"""The feature maps that convert to Lab."""
+
+
+@functools.cache
+def _build_lab_tables() -> None:
+    """Convert one pixel to Lab, once per process, so the first frame does not pay for it.
+
+    OpenCV builds its 8-bit Lab tables on the first conversion, which took 70-90 ms here: the stage's
+    first frame was that late, and at 90 fps the next six to eight frames were overwritten in its
+    inbox before it took another (every drop of the perf suite's 90 fps runs). Built while the stage
+    starts, before it reports ready, the cost delays no frame.
+    """
+    cv2.cvtColor(np.zeros((1, 1, 3), np.uint8), cv2.COLOR_BGR2LAB)
+
+
 class Preprocessor:
     """Per-frame preprocessor that keeps its gray and blur scratch buffers between calls.
 
@@ -294,6 +310,8 @@ class Preprocessor:
         self._shape: tuple[int, int] | None = None
         self._gray = np.empty((0, 0), np.uint8)
         self._blurred = np.empty((0, 0), np.uint8)
+        if self.params.features in LAB_FEATURES:
+            _build_lab_tables()
 
     def roi_top(self, height: int) -> int:
         """The ROI's top row for frames of this height."""
