@@ -116,3 +116,17 @@ def test_a_near_dash_is_tape_where_a_spot_as_big_is_dropped() -> None:
     ys, xs = np.nonzero(edges)
     assert np.any(xs < 140), "the dash was dropped"
     assert not np.any(xs > 180), "the spot was kept"
+
+
+def test_a_spot_on_the_rois_top_row_is_judged_whole() -> None:
+    """Glare straddling the ROI's top row is cut by the ROI, as tape running out of view is; the map
+    is built a tape's width above the ROI too, so the spot is seen whole there and dropped."""
+    image = _floor((90, 90, 90))
+    top = Preprocessor(PARAMS).roi_top(HEIGHT)
+    cv2.circle(image, (80, top + 1), 3, (250, 250, 250), -1)  # under a tape wide there
+    image = _vertical_tape(image, 220, 16, (230, 230, 230))
+    edges = Preprocessor(PARAMS)(image)
+    xs = np.flatnonzero(edges[top:].any(axis=0))
+    assert xs.size > 0 and np.all(np.abs(xs - 220) <= 2), sorted(set(xs.tolist()))
+    cut = contrast_lines(image[top:], top, HEIGHT, PARAMS)  # no rows above: the ROI cuts the spot
+    assert np.any(np.flatnonzero(cut.any(axis=0)) < 120), "without the rows above, the cut spot is kept"

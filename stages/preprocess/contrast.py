@@ -19,6 +19,7 @@ numpy/OpenCV on the ROI's rows.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -40,6 +41,8 @@ ROUND = 1.6
 """... when it is also about as tall as it is wide (its bounding box within this ratio): a spot."""
 FLAT_SIDED = 0.9
 """... unless its rows are this even in width (the mean row of the widest): a band cut square, not round."""
+CONTEXT_TAPES = 1.0
+"""The map is built this many tape widths (at the ROI's top) above the ROI, so glare there is seen whole."""
 SIDE_BOX = 7
 """The floor beside the tape is read as a 7x7 mean, so wood grain and carpet tufts average out."""
 
@@ -190,8 +193,22 @@ def _run_centres(mask: np.ndarray, low: np.ndarray, high: np.ndarray, axis: int)
     return out if axis == 1 else out.T
 
 
-def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessParams) -> np.ndarray:
-    """The centreline pixels (255) of tape-like bands in the ROI rows ``band`` (BGR or grey)."""
+def context_rows(top: int, height: int, params: PreprocessParams) -> int:
+    """Rows above the ROI's top the map is also built on: a tape's width there (``CONTEXT_TAPES``), and
+    never up to the horizon."""
+    width = float(tape_widths(top, 1, height, params)[0])
+    room = top if params.horizon_fraction < 0 else int(math.ceil(top - params.horizon_fraction * height)) - 2
+    return max(0, min(int(round(CONTEXT_TAPES * width)), room, top))
+
+
+def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessParams, context: int = 0) -> np.ndarray:
+    """The centreline pixels (255) of tape-like bands in the ROI rows of ``band`` (BGR or grey).
+
+    ``band`` starts ``context`` rows above the ROI's top row ``top`` (``context_rows``): a part that
+    crosses the ROI's top, a light's reflection on the horizon side of it, is then judged whole by the
+    glare test instead of kept as tape the ROI cuts. Only the ROI's rows are returned.
+    """
+    top -= context
     colour = band[:, :, :3] if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
     if params.blur_kernel > 1:
         colour = cv2.GaussianBlur(colour, (params.blur_kernel, params.blur_kernel), params.blur_sigma)
@@ -210,4 +227,4 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
     high = MAX_WIDTH_SHARE * widths + 1
     lines = _run_centres(across, low, high, axis=1)
     lines |= _run_centres(along, np.maximum(params.line_min_width_px, ALONG_MIN_SHARE * widths), high, axis=0)
-    return lines
+    return lines[context:]

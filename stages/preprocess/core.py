@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from lanepilot.base.schema.preprocess import PreprocessParams
-from lanepilot.stages.preprocess.contrast import contrast_lines
+from lanepilot.stages.preprocess.contrast import context_rows, contrast_lines
 
 from ..pixels import set_pixels
 
@@ -219,7 +219,8 @@ def _features(image: np.ndarray, params: PreprocessParams, out: np.ndarray | Non
     edges = out if out is not None else np.empty((height, width), np.uint8)
     edges[:top] = 0
     if params.features == "contrast":
-        edges[top:] = contrast_lines(band, top, height, params)
+        context = context_rows(top, height, params)
+        edges[top:] = contrast_lines(image[top - context:], top, height, params, context)
     elif params.features == "color":
         colour = band if band.ndim == 3 else cv2.cvtColor(band, cv2.COLOR_GRAY2BGR)
         mask = color_mask(colour[:, :, :3], params)
