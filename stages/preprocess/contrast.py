@@ -12,8 +12,8 @@ to nothing at the horizon (``horizon_fraction`` of the height; below 0, no persp
 looks ``reach = 0.75 w(y) + 1`` pixels to either side, so the middle half of the tape passes and the
 grout line or crack a fraction of a tape wide is left out by the run width. Columns are searched the
 same way, for tape that runs across the frame in a turn. Round parts of the map no longer than two
-tape widths are dropped: a ceiling light mirrored in the floor. Pure
-numpy/OpenCV on the ROI's rows.
+tape widths are dropped: a ceiling light mirrored in the floor. Pure numpy/OpenCV on the ROI's rows
+and a tape's width of rows above them, so that the ROI's top rows are judged like the others.
 """
 
 from __future__ import annotations
@@ -59,9 +59,9 @@ def tape_widths(top: int, rows: int, height: int, params: PreprocessParams) -> n
 
 @dataclass(frozen=True)
 class _Reach:
-    """How far each ROI row looks to either side: its tape width, runs of rows sharing one reach
-    (``(reach, first, stop)``; the widths fall row by row, so the runs are few), and each row's
-    rows a reach above and below, clipped to the ROI."""
+    """How far each row of the map looks to either side: its tape width, runs of rows sharing one
+    reach (``(reach, first, stop)``; the widths fall row by row, so the runs are few), and each row's
+    rows a reach above and below, clipped to the map's rows."""
 
     widths: np.ndarray
     runs: tuple[tuple[int, int, int], ...]
@@ -91,7 +91,7 @@ class _Reach:
 
 @functools.lru_cache(maxsize=8)
 def _reach(top: int, rows: int, height: int, params: PreprocessParams) -> _Reach:
-    """The ROI rows' reach, ``round(0.75 w(y) + 1)`` pixels for a tape ``w(y)`` wide, cached per geometry.
+    """The map's rows' reach, ``round(0.75 w(y) + 1)`` pixels for a tape ``w(y)`` wide, cached per geometry.
 
     Sampling is plain slicing: a shift per run of rows across, a row gather down (about a quarter of
     ``cv2.remap``'s time with the same nearest-pixel samples)."""
