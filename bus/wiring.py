@@ -68,7 +68,8 @@ PIPELINE: tuple[ProcessSpec, ...] = (
                 "lanepilot.stages.hough.step:HoughStep", "hough",
                 (("lane_model", "lanes.model"), ("centre_offset", "lanes.centre_offset"))),
     ProcessSpec("tracking", "lanepilot.stages.tracking", ("B",), (LANES,), (STEERING,),
-                "lanepilot.stages.tracking.step:TrackingStep", "tracking", (("centre_offset", "lanes.centre_offset"),)),
+                "lanepilot.stages.tracking.step:TrackingStep", "tracking",
+                (("centre_offset", "lanes.centre_offset"), ("frame_rate", "capture.fps"))),
     ProcessSpec("serial", "lanepilot.stages.serial.node", ("B",), (STEERING, CONTROL), (DECISIONS, TELEMETRY),
                 params="pid"),
 )

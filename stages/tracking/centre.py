@@ -63,9 +63,10 @@ class CentreTracker:
             self.stopped = False
             log.info("resume: the line measured for %d frames", self._seen)
 
-    def update(self, centre: Line | None) -> TrackOutput:
-        """Advance one frame with this frame's detected line (None when none was found)."""
-        status = self.track.step(centre)
+    def update(self, centre: Line | None, interval: float = 1.0) -> TrackOutput:
+        """Advance one frame with this frame's detected line (None when none was found), ``interval``
+        frames at ``noise_reference_fps`` after the last."""
+        status = self.track.step(centre, interval)
         line = self.track.line
         raw = None if line is None else line.x_at(self.roi_top) - self.offset_px
         if raw is None or self.track.restarted:
@@ -76,7 +77,7 @@ class CentreTracker:
         else:
             self._paa.append(raw)
             paa = sum(self._paa) / len(self._paa)
-            kalman = self._kalman.step(raw)
+            kalman = self._kalman.step(raw, interval)
         self._update_stop(status is SideStatus.MEASURED)
         chosen = {"none": raw, "paa": paa, "kalman": kalman}[self.params.smoothing]
         return TrackOutput(
@@ -91,8 +92,8 @@ class CentreTracker:
 class CentreEdgeTracker(LaneTracker):
     """The ``centre+edge`` model: the pair tracker over (centre line, edge line), the centre reported too."""
 
-    def update(self, left: Line | None, right: Line | None) -> TrackOutput:
-        out = super().update(left, right)
+    def update(self, left: Line | None, right: Line | None, interval: float = 1.0) -> TrackOutput:
+        out = super().update(left, right, interval)
         return dataclasses.replace(out, model="centre+edge", centre=out.left, centre_status=out.left_status)
 
 

@@ -26,7 +26,7 @@ from filterpy.kalman import KalmanFilter
 from lanepilot.base.schema.tracking import REFERENCE_WIDTH, TrackingParams
 
 from ..lanes import Line
-from .lanetrack import LaneTrack, SideStatus
+from .lanetrack import LaneTrack, SideStatus, cv_process_noise, cv_transition
 
 __all__ = ["LaneTrack", "LaneTracker", "PositionFilter", "SideStatus", "TrackOutput", "TrackingParams"]
 
@@ -65,29 +65,30 @@ class TrackOutput:
 
 
 class PositionFilter:
-    """Constant-velocity Kalman filter on the position; reports the posterior (see ``LaneTracker``)."""
+    """Constant-velocity Kalman filter on the position; reports the posterior (see ``LaneTracker``).
+
+    Its noises are per frame at ``noise_reference_fps``, and each step is given the time since the
+    last in such frames, as ``LaneTrack``'s are."""
 
     def __init__(self, params: TrackingParams, scale: float) -> None:
         self._kf = KalmanFilter(dim_x=2, dim_z=1)
-        self._kf.F = np.array([[1.0, 1.0], [0.0, 1.0]])
         self._kf.H = np.array([[1.0, 0.0]])
         self._kf.R = np.array([[(params.position_measurement_std_px * scale) ** 2]])
-        accel_var = (params.position_accel_std_px * scale) ** 2
-        self._kf.Q = accel_var * np.array([[0.25, 0.5], [0.5, 1.0]])
+        self._accel_var = np.array([[(params.position_accel_std_px * scale) ** 2]])
         self._init_p = np.diag([self._kf.R[0, 0], (params.initial_velocity_std_px * scale) ** 2])
         self.active = False
 
     def reset(self) -> None:
         self.active = False
 
-    def step(self, measurement: float) -> float:
-        """Fold in this frame's position and return the posterior."""
+    def step(self, measurement: float, interval: float = 1.0) -> float:
+        """Fold in this frame's position, ``interval`` reference frames after the last, and return the posterior."""
         if not self.active:
             self._kf.x = np.array([[measurement], [0.0]])
             self._kf.P = self._init_p.copy()
             self.active = True
             return measurement
-        self._kf.predict()
+        self._kf.predict(F=cv_transition(1, interval), Q=cv_process_noise(self._accel_var, interval))
         self._kf.update(np.array([[measurement]]))
         return float(self._kf.x[0, 0])
 
@@ -175,10 +176,11 @@ class LaneTracker:
             self.stopped = False
             log.info("resume: both lanes measured for %d frames", self._both)
 
-    def update(self, left: Line | None, right: Line | None) -> TrackOutput:
-        """Advance one frame with this frame's detected lanes (None for a side not detected)."""
-        left_status = self.left.step(left)
-        right_status = self.right.step(right)
+    def update(self, left: Line | None, right: Line | None, interval: float = 1.0) -> TrackOutput:
+        """Advance one frame with this frame's detected lanes (None for a side not detected);
+        ``interval``: the time since the last frame, in frames at ``noise_reference_fps``."""
+        left_status = self.left.step(left, interval)
+        right_status = self.right.step(right, interval)
         left_measured = left_status is SideStatus.MEASURED
         right_measured = right_status is SideStatus.MEASURED
         if left_measured and right_measured:
@@ -193,7 +195,7 @@ class LaneTracker:
         else:
             self._paa.append(raw)
             paa = sum(self._paa) / len(self._paa)
-            kalman = self._kalman.step(raw)
+            kalman = self._kalman.step(raw, interval)
         self._update_stop(left_measured, right_measured)
 
         chosen = {"none": raw, "paa": paa, "kalman": kalman}[self.params.smoothing]

@@ -31,6 +31,15 @@ lies off its chord, has a random-walk Kalman filter of its own beside it (``bow_
 frame, measured with ``measurement_std_px``), updated whenever the chord's detection is accepted and
 started with it. Straight detections give straight tracked lanes, exactly as before.
 
+Frame rate: the noises, the initial speed and ``predicted_speed_keep`` are stated per frame at
+``noise_reference_fps`` (6 fps, where they were tuned), and each step is given the time since the
+last as ``interval``, in frames of that rate. Speeds are kept in pixels per reference frame; the
+velocity's random walk grows its variance in proportion to the time, the bow's too, and a
+prediction keeps ``predicted_speed_keep ** interval`` of its speed. So a lane's motion is allowed
+the same spread a second at 30 fps as at 6, instead of 25 times as much a second (the per-frame
+noises tuned at 6 fps let a 30 fps track accept a detection 55 px off after a few predicted frames
+and run off with it); at the reference rate every step is exactly as before.
+
 Pixel-valued parameters are given for a 320-pixel-wide frame (the paper's) and scaled by
 ``width / 320``.
 """
@@ -87,11 +96,19 @@ class SideStatus(StrEnum):
     LOST = "lost"  # never seen, or predicted-only for longer than max_predict_frames: no line
 
 
-def _cv_transition() -> np.ndarray:
-    """Constant-velocity transition for a 2-D value and its rate, one frame per step."""
-    f = np.eye(4)
-    f[0, 2] = f[1, 3] = 1.0
+def cv_transition(dims: int, interval: float) -> np.ndarray:
+    """Constant-velocity transition of a ``dims``-D value and its rate over ``interval`` time units."""
+    f = np.eye(2 * dims)
+    f[:dims, dims:] = interval * np.eye(dims)
     return f
+
+
+def cv_process_noise(sigma: np.ndarray, interval: float) -> np.ndarray:
+    """Process noise of a constant-velocity state over ``interval``: a rate random walk of covariance
+    ``sigma`` per unit of time, and the value it carries; at ``interval = 1`` the classic per-step
+    white-acceleration noise, [[sigma/4, sigma/2], [sigma/2, sigma]]."""
+    t = interval
+    return np.block([[sigma * t**3 / 4.0, sigma * t**2 / 2.0], [sigma * t**2 / 2.0, sigma * t]])
 
 
 class LaneTrack:
@@ -111,7 +128,7 @@ class LaneTrack:
         self._vel_var = (params.initial_velocity_std_px * scale) ** 2
         self._tolerance = params.reacquire_tolerance_px * scale
         self._kf = KalmanFilter(dim_x=4, dim_z=2)
-        self._kf.F = _cv_transition()
+        self._kf.F = cv_transition(2, 1.0)
         self._kf.H = np.hstack([np.eye(2), np.zeros((2, 2))])
         self.active = False
         self.misses = 0
@@ -162,10 +179,11 @@ class LaneTrack:
             return None
         return line
 
-    def _start(self, rows_x: tuple[float, float], previous: tuple[float, float] | None) -> None:
-        """Start the filter at this detection, moving as it moved since the previous one."""
+    def _start(self, rows_x: tuple[float, float], previous: tuple[float, float] | None, interval: float) -> None:
+        """Start the filter at this detection, moving as it moved since the previous one, ``interval`` ago."""
         z = self._rho_theta(*rows_x)
-        velocity = np.zeros(2) if previous is None else z - self._aligned(self._rho_theta(*previous), z)
+        velocity = (np.zeros(2) if previous is None
+                    else (z - self._aligned(self._rho_theta(*previous), z)) / interval)
         r = self._pixel_cov(z, self._meas_var)
         self._kf.x = np.array([[z[0]], [z[1]], [velocity[0]], [velocity[1]]])
         self._kf.P = np.block([[r, np.zeros((2, 2))], [np.zeros((2, 2)), self._pixel_cov(z, self._vel_var)]])
@@ -190,7 +208,7 @@ class LaneTrack:
             return None
         return detection.reframed(*self._rows).bow
 
-    def _step_bow(self, measured: bool, bow: float | None, started: bool) -> None:
+    def _step_bow(self, measured: bool, bow: float | None, started: bool, interval: float = 1.0) -> None:
         """The bow's random walk: start with the chord, predict every frame, update with an accepted chord."""
         if started:
             self._bow, self._bow_var = bow, self._meas_var
@@ -199,7 +217,7 @@ class LaneTrack:
             if measured and bow is not None:
                 self._bow, self._bow_var = bow, self._meas_var
             return
-        self._bow_var += self._bow_process_var
+        self._bow_var += self._bow_process_var * interval
         if measured and bow is not None:
             gain = self._bow_var / (self._bow_var + self._meas_var)
             self._bow += gain * (bow - self._bow)
@@ -212,8 +230,11 @@ class LaneTrack:
         top, bottom = self._rows
         return Curve.from_rows(line.x_at(top), line.x_at(bottom), self._bow, top, bottom)
 
-    def step(self, detection: Line | None) -> SideStatus:
-        """Advance one frame with this frame's detection (None if the side was not detected)."""
+    def step(self, detection: Line | None, interval: float = 1.0) -> SideStatus:
+        """Advance one frame with this frame's detection (None if the side was not detected);
+        ``interval``: the time since the last frame, in frames at ``noise_reference_fps``."""
+        if not interval > 0.0:
+            raise ValueError(f"interval must be > 0, got {interval}")
         bow = self._bow_of(detection)
         rows_x = self._rows_x(detection) if detection is not None else None
         if rows_x is not None and not all(math.isfinite(v) for v in rows_x):
@@ -227,15 +248,15 @@ class LaneTrack:
         self.restarted = False
 
         if self.active:
-            self.status = self._step_active(rows_x)
-            self._step_bow(self.status is SideStatus.MEASURED, bow, started=False)
+            self.status = self._step_active(rows_x, interval)
+            self._step_bow(self.status is SideStatus.MEASURED, bow, started=False, interval=interval)
             self._rejected_run = self._rejected_run + 1 if self.status is SideStatus.REJECTED else 0
             if min(self._rejected_run, self._agreeing) >= self._p.restart_after_rejected:
                 self.active = False
                 log.debug("%d agreeing detections gated out: restarting the track", self._rejected_run)
         if not self.active:
             if rows_x is not None and self._agreeing >= self._p.reacquire_frames:
-                self._start(rows_x, previous if self._agreeing > 1 else None)
+                self._start(rows_x, previous if self._agreeing > 1 else None, interval)
                 self._step_bow(True, bow, started=True)
                 self.restarted = True
                 self.status = SideStatus.MEASURED
@@ -248,11 +269,11 @@ class LaneTrack:
             self.status = SideStatus.LOST
         return self.status
 
-    def _step_active(self, rows_x: tuple[float, float] | None) -> SideStatus:
+    def _step_active(self, rows_x: tuple[float, float] | None, interval: float) -> SideStatus:
         kf = self._kf
         prior = kf.x[:2, 0].copy()
         sigma = self._pixel_cov(prior, self._accel_var)
-        kf.predict(Q=np.block([[sigma / 4.0, sigma / 2.0], [sigma / 2.0, sigma]]))
+        kf.predict(F=cv_transition(2, interval), Q=cv_process_noise(sigma, interval))
         status = SideStatus.PREDICTED
         if rows_x is not None:
             z = self._aligned(self._rho_theta(*rows_x), kf.x[:2, 0])
@@ -270,7 +291,7 @@ class LaneTrack:
         # A lane not measured this frame slows in the image (``predicted_speed_keep``): a constant
         # speed carried through a run of missed or gated-out frames sweeps the predicted lane, and the
         # position with it, ever further the way the car was turning, and the car follows it off.
-        kf.x[2:] *= self._p.predicted_speed_keep
+        kf.x[2:] *= self._p.predicted_speed_keep ** interval
         if self.misses > self._p.max_predict_frames:
             self.active = False
             log.debug("track lost after %d predict-only frames", self.misses - 1)

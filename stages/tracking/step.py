@@ -11,6 +11,7 @@ from lanepilot.stages.hough.curves import Curve
 from lanepilot.stages.lanes import Line
 from lanepilot.stages.tracking.centre import CentreTracker, make_tracker
 from lanepilot.stages.tracking.core import LaneTracker
+from lanepilot.stages.tracking.interval import FrameInterval
 
 
 def _line(lanes: Lanes, side: str) -> Line | None:
@@ -37,11 +38,15 @@ class TrackingStep:
 
     The lane model tracked is the one hough says it looked for (the Lanes message's ``model``), so
     the two stages never disagree; ``centre_offset`` is the ``[lanes]`` section's (of the width).
+    ``frame_rate`` is ``capture.fps``: the rate the camera is held to, or 0 when it sets its own
+    (``interval``: each frame's time since the last, which the tracker's noises are scaled to).
     """
 
-    def __init__(self, params: TrackingParams, centre_offset: float = 0.0) -> None:
+    def __init__(self, params: TrackingParams, centre_offset: float = 0.0, frame_rate: float = 0.0) -> None:
         self.params = params
         self.centre_offset = centre_offset
+        self.frame_rate = frame_rate
+        self._interval = FrameInterval(params.noise_reference_fps, frame_rate)
         self.stops = 0
         self._tracker: LaneTracker | CentreTracker | None = None
         self._geometry: tuple[int, int, int, int] | None = None
@@ -55,6 +60,8 @@ class TrackingStep:
             self._tracker.params = params
         else:
             self._tracker = None
+        if params.noise_reference_fps != self.params.noise_reference_fps:
+            self._interval = FrameInterval(params.noise_reference_fps, self.frame_rate)
         self.params = params
 
     def stats(self) -> dict[str, int]:
@@ -67,10 +74,11 @@ class TrackingStep:
             self._geometry = geometry
             self._tracker = make_tracker(LANE_MODELS[lanes.model], self.params, lanes.width, lanes.height,
                                          lanes.roi_top, self.centre_offset)
+        interval = self._interval(lanes.header)
         if isinstance(self._tracker, CentreTracker):
-            out = self._tracker.update(_line(lanes, "centre"))
+            out = self._tracker.update(_line(lanes, "centre"), interval)
         else:
-            out = self._tracker.update(_line(lanes, "left"), _line(lanes, "right"))
+            out = self._tracker.update(_line(lanes, "left"), _line(lanes, "right"), interval)
         self.stops += int(out.stop)
         return Steering(
             header=lanes.header.derive(), width=lanes.width, height=lanes.height, roi_top=lanes.roi_top,

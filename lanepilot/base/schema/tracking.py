@@ -31,6 +31,7 @@ class TrackingParams:
     position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
     bow_process_std_px: float = 8.0  # ours: how much a curved lane's bow may change a frame (random walk)
     predicted_speed_keep: float = 1.0  # ours: share of a lane's image speed kept each frame it is only predicted
+    noise_reference_fps: float = 6.0  # ours: the per-frame noises and speed keep above are stated at this rate
 
     def __post_init__(self) -> None:
         if self.smoothing not in SMOOTHINGS:
@@ -51,6 +52,7 @@ class TrackingParams:
             "position_measurement_std_px",
             "position_accel_std_px",
             "bow_process_std_px",
+            "noise_reference_fps",
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
