@@ -127,3 +127,25 @@ def test_an_unmeasured_lane_keeps_its_speed_for_as_long_at_any_rate() -> None:
         moved[fps] = out.left.x_at(TOP) - (centre - TOP_WIDTH / 2)
     assert moved[6.0] == pytest.approx(4.0 * (1 + 0.5), abs=1.0)
     assert moved[30.0] == pytest.approx(moved[6.0], abs=1.5)
+
+
+
+def test_a_lane_leaving_the_side_is_judged_where_it_was_seen_not_at_the_bottom_row() -> None:
+    """At 30 fps, a left lane seen from the ROI's top (x 75) to where it leaves the frame (row 180). A
+    detection 2 px off at the top and 16 px off where it leaves is 30 px off at the bottom row, far
+    outside the frame: its angle is a little off, the lane is where it was, and it passes the gate
+    (it was gated out while the bottom row's x was taken as measured). 30 px off at the top row,
+    inside the frame, a detection is gated out."""
+    interval = REFERENCE_FPS / 30.0
+    _, right = road(160.0)
+    steady = Line.through(75.0, TOP, 0.0, 180.0)
+    t = LaneTracker(default_params(), W, H, TOP)
+    for _ in range(20):
+        t.update(steady, right, interval)
+    tilted = Line.through(75.0 + 2.0, TOP, 16.0, 180.0)
+    assert tilted.x_at(H - 1) - steady.x_at(H - 1) == pytest.approx(29.8, abs=0.1)
+    assert t.update(tilted, right, interval).left_status is SideStatus.MEASURED
+    for _ in range(5):
+        t.update(steady, right, interval)
+    shifted_top = Line.through(75.0 + 30.0, TOP, 30.0, 180.0)
+    assert t.update(shifted_top, right, interval).left_status is SideStatus.REJECTED

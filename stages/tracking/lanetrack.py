@@ -65,6 +65,8 @@ log = logging.getLogger(__name__)
 
 # Numerical-Jacobian step in pixels; lanes are tens of pixels long, so 0.5 px is well inside linear.
 _JACOBIAN_STEP_PX = 0.5
+# A measurement's seen span is at least this share of the ROI's height (a lane clipped to a corner).
+_MIN_SEEN_SHARE = 0.25
 # Keep a predicted theta off 0 and pi, where a line is vertical and has no slope/intercept form.
 _THETA_MARGIN = 1e-3
 
@@ -122,6 +124,7 @@ class LaneTrack:
         self._rows = (float(roi_top), float(bottom))
         self._pivot = float(roi_top) if pivot_vertical else None
         self._x_range = (-float(width), 2.0 * width)
+        self._width = float(width)
         scale = width / REFERENCE_WIDTH
         self._meas_var = (params.measurement_std_px * scale) ** 2
         self._accel_var = (params.process_accel_std_px * scale) ** 2
@@ -146,18 +149,39 @@ class LaneTrack:
     def _rows_x(self, line: Line) -> tuple[float, float]:
         return line.x_at(self._rows[0]), line.x_at(self._rows[1])
 
-    def _rho_theta(self, x_top: float, x_bottom: float) -> np.ndarray:
-        return np.array(rho_theta_through(x_top, self._rows[0], x_bottom, self._rows[1]))
+    def _rho_theta(self, x_top: float, x_bottom: float, rows: tuple[float, float] | None = None) -> np.ndarray:
+        top, bottom = rows or self._rows
+        return np.array(rho_theta_through(x_top, top, x_bottom, bottom))
 
-    def _pixel_cov(self, rho_theta: np.ndarray, variance: float) -> np.ndarray:
-        """A (rho, theta) covariance for independent pixel errors of ``variance`` at the two rows."""
-        x_top, x_bottom = self._rows_x(_line_of(float(rho_theta[0]), float(rho_theta[1]), self._pivot))
+    def _seen_rows(self, line: Line) -> tuple[float, float]:
+        """The rows between which ``line`` lies inside the frame: where a lane can have been seen.
+
+        A lane that leaves the frame's side above the bottom row was seen only down to that row, and
+        its x at the bottom row is an extrapolation; so is its x at the top row when it enters the
+        frame lower. The span is kept to at least ``_MIN_SEEN_SHARE`` of the ROI's height."""
+        top, bottom = self._rows
+        rows = [top, bottom]
+        if line.slope != 0.0:
+            edges = sorted(line.y_at(x) for x in (0.0, self._width - 1.0))
+            rows = [min(max(top, edges[0]), bottom), max(min(bottom, edges[1]), top)]
+        least = _MIN_SEEN_SHARE * (bottom - top)
+        if rows[1] - rows[0] < least:
+            middle = min(max(0.5 * (rows[0] + rows[1]), top + least / 2), bottom - least / 2)
+            rows = [middle - least / 2, middle + least / 2]
+        return rows[0], rows[1]
+
+    def _pixel_cov(self, rho_theta: np.ndarray, variance: float, seen: bool = False) -> np.ndarray:
+        """A (rho, theta) covariance for independent pixel errors of ``variance`` at the two rows, or,
+        with ``seen``, at the two ends of the part of the line inside the frame (a measurement's)."""
+        line = _line_of(float(rho_theta[0]), float(rho_theta[1]), self._pivot)
+        rows = self._seen_rows(line) if seen else self._rows
+        x_top, x_bottom = line.x_at(rows[0]), line.x_at(rows[1])
         h = _JACOBIAN_STEP_PX
-        d_top = self._aligned(self._rho_theta(x_top + h, x_bottom), rho_theta) - self._aligned(
-            self._rho_theta(x_top - h, x_bottom), rho_theta
+        d_top = self._aligned(self._rho_theta(x_top + h, x_bottom, rows), rho_theta) - self._aligned(
+            self._rho_theta(x_top - h, x_bottom, rows), rho_theta
         )
-        d_bottom = self._aligned(self._rho_theta(x_top, x_bottom + h), rho_theta) - self._aligned(
-            self._rho_theta(x_top, x_bottom - h), rho_theta
+        d_bottom = self._aligned(self._rho_theta(x_top, x_bottom + h, rows), rho_theta) - self._aligned(
+            self._rho_theta(x_top, x_bottom - h, rows), rho_theta
         )
         jac = np.column_stack([d_top, d_bottom]) / (2.0 * h)
         return variance * (jac @ jac.T)
@@ -184,7 +208,7 @@ class LaneTrack:
         z = self._rho_theta(*rows_x)
         velocity = (np.zeros(2) if previous is None
                     else (z - self._aligned(self._rho_theta(*previous), z)) / interval)
-        r = self._pixel_cov(z, self._meas_var)
+        r = self._pixel_cov(z, self._meas_var, seen=True)
         self._kf.x = np.array([[z[0]], [z[1]], [velocity[0]], [velocity[1]]])
         self._kf.P = np.block([[r, np.zeros((2, 2))], [np.zeros((2, 2)), self._pixel_cov(z, self._vel_var)]])
         self.active = True
@@ -277,7 +301,7 @@ class LaneTrack:
         status = SideStatus.PREDICTED
         if rows_x is not None:
             z = self._aligned(self._rho_theta(*rows_x), kf.x[:2, 0])
-            r = self._pixel_cov(z, self._meas_var)
+            r = self._pixel_cov(z, self._meas_var, seen=True)
             innovation = z - kf.x[:2, 0]
             s = kf.P[:2, :2] + r
             d2 = float(innovation @ np.linalg.solve(s, innovation))
