@@ -80,3 +80,18 @@ def test_paper_pipeline_as_it_is(lane_data: Path) -> None:
     for source, (k, n) in PAPER_BOTH.items():
         both = runs[source].summary.both
         assert (both.k, both.n) == (k, n), f"paper preset on {source}: {both.k}/{both.n}"
+
+
+# The tape video through the tracking stage: its labelled frames every fourth of the recording
+# (``+tracking``, the tracker told they are four frames apart), and every frame (``+sequence``).
+TRACKED_ALL_FOUND = {"tape+tracking": (19, 28), "tape+sequence": (24, 28)}
+
+
+def test_tracking_floors_on_the_tape_video(lane_data: Path) -> None:
+    frames = [f for f in discover(lane_data, image_size) if f.source == "tape"]
+    camera = camera_for("tape", None)
+    config = load_config(None, preset=DEFAULT_PRESET, camera=camera)
+    runs = {r.source: r for r in run_sources(frames, lambda s: (camera, config), track=True)}
+    for source, (k, n) in TRACKED_ALL_FOUND.items():
+        found = runs[source].summary.all_found
+        assert found.n == n and found.k >= k - 1, f"{source}: {found.k}/{found.n}, floor {k - 1}/{n}"

@@ -172,8 +172,9 @@ def predict(label: FrameLabel, detection: Detection) -> Prediction:
     )
 
 
-def tracked_prediction(label: FrameLabel, detection: Detection, tracker: Any) -> Prediction:
-    out = tracker.update(detection.left, detection.right)
+def tracked_prediction(label: FrameLabel, detection: Detection, tracker: Any, interval: float = 1.0) -> Prediction:
+    """The tracker's lanes after this frame, ``interval`` recording frames after the last it saw."""
+    out = tracker.update(detection.left, detection.right, interval)
     sx = detection.image_size[0] / detection.work_size[0]
     sy = detection.image_size[1] / detection.work_size[1]
 
@@ -196,7 +197,9 @@ def run_sources(
     """Detect and score every frame, grouped by source; ``config_for(source)`` gives (camera, config).
 
     With ``track``, sources whose frames form sequences get a second run, ``<source>+tracking``,
-    scoring the tracking stage's lanes (the tracker restarts at each new sequence).
+    scoring the tracking stage's lanes (the tracker restarts at each new sequence). Labelled frames
+    that sample a recording (DeepPiCar's every fourth) reach the tracker that many frames apart, from
+    their names' indices; a recording's frame is read as one of the tracker's reference frames.
     """
     groups = group_by_source(frames)
     progress = Progress(sum(len(g) for g in groups.values()))
@@ -209,6 +212,7 @@ def run_sources(
         tracked: list[FrameResult] = []
         tracker: Any = None
         sequence = None
+        last_index: int | None = None
         for label in labels:
             image = cv2.imread(str(label.image), cv2.IMREAD_COLOR)
             if image is None:
@@ -221,8 +225,11 @@ def run_sources(
             results.append(FrameResult(label, prediction, score, detection.ms, detection))
             if track and label.sequence:
                 if label.sequence != sequence:
-                    tracker, sequence = new_tracker(config, detector), label.sequence
-                tp = tracked_prediction(label, detection, tracker)
+                    tracker, sequence, last_index = new_tracker(config, detector), label.sequence, None
+                index = _frame_index(label.image)
+                gap = index - last_index if index is not None and last_index is not None else 0
+                last_index = index
+                tp = tracked_prediction(label, detection, tracker, float(gap) if gap > 0 else 1.0)
                 tracked.append(FrameResult(label, tp, score_frame(label, tp, tolerance), detection.ms, None))
             progress.step(source)
         runs.append(SourceRun(source, camera, results, summarize_frames(source, results)))
