@@ -7,7 +7,12 @@ per degree for a left lane at 320x240, about 5 px per degree for a right one). N
 independent rho and theta variances would therefore gate the two sides differently and misjudge
 rotations. Ours are stated in pixels instead, as the error of the lane's x at the ROI's top and
 bottom rows, and mapped to (rho, theta) through the Jacobian at the lane's current geometry; the
-innovation gate is then a chi-square test on the squared Mahalanobis distance.
+innovation gate is then a chi-square test on the squared Mahalanobis distance. A measurement's noise
+is stated at the two ends of the part of the lane inside the frame (``_seen_rows``) rather than at
+the ROI's rows: a lane that leaves the frame's side high was seen only down to there, and its x at
+the bottom row is an extrapolation that swings with the angle. Taken as measured, that swing gated out
+a lane whose top, where the position is read, had hardly moved (half the rejected detections of a
+30 fps grand tour lay within 10 px of the true lane).
 
 Side life cycle: a detection that passes the gate updates the filter (``measured``); a side with no
 detection is predicted only (``predicted``), and so is one whose detection fails the gate
