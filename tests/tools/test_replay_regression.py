@@ -121,7 +121,9 @@ def test_stages_reproduce_reference_recording(ref: Reference, tmp_path: Path, re
 
 def test_a_changed_parameter_fails_the_comparison_of_its_stage_only(tmp_path: Path) -> None:
     ref = REFERENCES[0]
-    code, report = _compare(ref.path, tmp_path / "report.json", "--set", "hough.threshold=45",
+    # The default detector votes with every pixel, so its segment threshold is not one of its parameters;
+    # the orientation a pixel may vote within is.
+    code, report = _compare(ref.path, tmp_path / "report.json", "--set", "hough.orientation_tolerance_deg=5",
                             stages="hough,tracking")
     by_stage = {r["stage"]: r for r in report}
     assert code == 1
