@@ -11,8 +11,8 @@ innovation gate is then a chi-square test on the squared Mahalanobis distance. A
 is stated at the two ends of the part of the lane inside the frame (``_seen_rows``) rather than at
 the ROI's rows: a lane that leaves the frame's side high was seen only down to there, and its x at
 the bottom row is an extrapolation that swings with the angle. Taken as measured, that swing gated out
-a lane whose top, where the position is read, had hardly moved (half the rejected detections of a
-30 fps grand tour lay within 10 px of the true lane).
+a lane whose top, where the position is read, had hardly moved (nine in ten of the detections gated
+out in a 30 fps grand tour lay within 10 px of the true lane at the top row).
 
 Side life cycle: a detection that passes the gate updates the filter (``measured``); a side with no
 detection is predicted only (``predicted``), and so is one whose detection fails the gate
