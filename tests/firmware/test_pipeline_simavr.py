@@ -37,9 +37,10 @@ def _pins_at(samples: list[MotorSample], t_us: int) -> MotorSample | None:
 def _driving(window: list[str]) -> list[tuple[int, int, int]]:
     """(value, left PWM, right PWM) of the status lines that show the car driving on a settled value."""
     stats = [_stat(x) for x in window if x.startswith("TX LP STAT")]
-    # A status line can fall between a new value and the PID's next 20 ms sample; judge only
-    # lines whose value moved by at most one unit since the status line 100 ms before.
-    settled = [cur for prev, cur in zip(stats, stats[1:], strict=False) if abs(prev[0] - cur[0]) <= 1]
+    # A status line can fall between a new value and the PID's next 20 ms sample; judge only lines
+    # whose value moved by at most two units since the status line 100 ms before. The duty then lags
+    # its value by a unit or two at most, and the offsets compared below lie at least 10 units apart.
+    settled = [cur for prev, cur in zip(stats, stats[1:], strict=False) if abs(prev[0] - cur[0]) <= 2]
     return [(v, lpwm, rpwm) for v, lpwm, rpwm, wd in settled if v and not wd and (lpwm or rpwm)]
 
 
