@@ -15,7 +15,9 @@ def test_in_process_run_drives_the_same_wire_format(tmp_path: Path) -> None:
     trace = tmp_path / "trace.jsonl"
     try:
         result = subprocess.run(
-            [sys.executable, "-m", "lanepilot.cli", "run", "--in-process", "--quiet", "--frames", "240", "--fps", "60",
+            # 30 fps, the synthetic road's own rate: its sweep is stated in frames (8 s at 30 fps), so at 60 fps
+            # it would sweep twice as fast a second, and the tracker's noises are stated per second.
+            [sys.executable, "-m", "lanepilot.cli", "run", "--in-process", "--quiet", "--frames", "240", "--fps", "30",
              "--serial", str(pty.link), "--armed", "--set", "serial.ready_timeout_s=0", "--trace", str(trace)],
             capture_output=True, text=True, timeout=120)
         pty.wait_for(lambda v: v and v[-1][1] == 0, 5)
