@@ -1,7 +1,9 @@
 """The built-in synthetic road: a forward camera view with a known true lane centre in every frame.
 
 It lets the whole pipeline run and be scored without a camera. Frame `i` is a pure function of
-(seed, i), so runs are reproducible and a test can ask for any frame.
+(seed, fps, i), so runs are reproducible and a test can ask for any frame. The road's motion is stated in
+seconds (its periods below are frames at 30 fps): a camera at another rate sees the same road at other
+instants, as a real one would, and a tracker that keeps time is judged on the same motion at every rate.
 
 Geometry, in image pixels with y down (horizon row `yh`, truth row `yt`, `D = H - yh`):
 
@@ -40,6 +42,7 @@ log = logging.getLogger(__name__)
 HALF_WIDTH_SLOPE = 1.33  # K: dx/dy of each line relative to the centre line; atan(1/K) ~ 37 degrees
 SWEEP_AMPLITUDE = 0.32  # main sweep of the lane centre, as a fraction of the width
 SWEEP_PERIOD_FRAMES = 240.0  # 8 s at 30 fps
+MOTION_REFERENCE_FPS = 30.0  # the rate the periods here are counted at
 WOBBLE_AMPLITUDE = 0.012  # the faster secondary term; the sweep extremes stay >= 0.308
 DRIFT_GAIN = 0.45  # s = -DRIFT_GAIN * (c - 0.5) + drift wobble
 DRIFT_WOBBLE = 0.04
@@ -162,7 +165,7 @@ class SyntheticRoad(FrameSource):
 
     def geometry(self, index: int) -> RoadGeometry:
         """The road at frame `index` (for the simulator and for debugging; tests measure the image)."""
-        i = float(index)
+        i = float(index) * MOTION_REFERENCE_FPS / self.nominal_fps
         offset = (self._sweep_sign * SWEEP_AMPLITUDE * math.sin(2 * math.pi * i / SWEEP_PERIOD_FRAMES)
                   + self._wobble_sign * WOBBLE_AMPLITUDE * math.sin(2 * math.pi * i / self._wobble_period))
         drift = (-DRIFT_GAIN * offset
