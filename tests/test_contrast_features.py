@@ -130,3 +130,20 @@ def test_a_spot_on_the_rois_top_row_is_judged_whole() -> None:
     assert xs.size > 0 and np.all(np.abs(xs - 220) <= 2), sorted(set(xs.tolist()))
     cut = contrast_lines(image[top:], top, HEIGHT, PARAMS)  # no rows above: the ROI cuts the spot
     assert np.any(np.flatnonzero(cut.any(axis=0)) < 120), "without the rows above, the cut spot is kept"
+
+
+@pytest.mark.parametrize(("floor", "piece"), [
+    ((140, 148, 155), (40, 175, 215)),  # a worn piece of yellow line on concrete
+    ((200, 205, 210), (20, 20, 20)),  # of black tape on pale tiles
+    ((40, 140, 200), (160, 110, 60)),  # of blue painter's tape on orange wood
+])
+def test_a_worn_piece_of_coloured_or_dark_tape_is_kept_where_a_white_spot_is_dropped(
+        floor: tuple[int, int, int], piece: tuple[int, int, int]) -> None:
+    """Glare adds the light's white to the floor: it brightens and hardly moves the hue. A worn piece of
+    tape as short and round as a spot, but of another hue or darker than the floor, is not glare."""
+    image = _floor(floor)
+    cv2.circle(image, (80, 200), 9, piece, -1)
+    cv2.circle(image, (230, 200), 9, (250, 250, 250), -1)
+    xs = np.flatnonzero(contrast_lines(image[120:], 120, HEIGHT, PARAMS).any(axis=0))
+    assert np.any(np.abs(xs - 80) <= 9), "the worn piece was dropped as glare"
+    assert not np.any(np.abs(xs - 230) <= 12), "the white spot was kept"

@@ -41,6 +41,8 @@ ROUND = 1.6
 """... when it is also about as tall as it is wide (its bounding box within this ratio): a spot."""
 FLAT_SIDED = 0.9
 """... unless its rows are this even in width (the mean row of the widest): a band cut square, not round."""
+WHITENED_SHARE = 0.5
+"""... and when at least this share of its pixels is whitened (``_whitened``): glare adds white light."""
 CONTEXT_TAPES = 1.0
 """The map is built this many tape widths (at the ROI's top) above the ROI, so glare there is seen whole."""
 SIDE_BOX = 7
@@ -138,9 +140,25 @@ def _flat_sided(across: np.ndarray, tape: np.ndarray) -> bool:
     return widths.size >= 3 and float(widths.mean()) >= FLAT_SIDED * float(widths.max())
 
 
-def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cut: bool = True) -> np.ndarray:
+def _whitened(lab: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """Pixels lighter than the floor on their two sides by more than their hue differs from it.
+
+    A light mirrored in the floor adds the light's white to the floor's colour: it brightens and
+    desaturates, and its hue moves less than its lightness. Tape, worn or not, is of another colour
+    (yellow, blue) or darker (black), so a piece of it is not whitened, and only a whitened spot can
+    be glare.
+    """
+    side = (first.astype(np.int16) + second.astype(np.int16)) // 2
+    diff = lab.astype(np.int16) - side
+    hue = np.abs(diff[:, :, 1]) + np.abs(diff[:, :, 2])
+    return diff[:, :, 0] > hue
+
+
+def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cut: bool = True,
+               whitened: np.ndarray | None = None) -> np.ndarray:
     """``mask`` without its glare: connected parts no longer than ``ELONGATION`` tape widths (at their
-    middle row), about as long one way as the other (``ROUND``), and whole in the frame.
+    middle row), about as long one way as the other (``ROUND``), whole in the frame, and (given
+    ``whitened``) mostly whitened pixels (``_whitened``).
 
     A light's reflection in a glossy floor is a round spot about a tape wide: it passes the band test
     across and down alike. Tape, even a worn stub of it, is a band: longer than a tape is wide, or at
@@ -162,6 +180,9 @@ def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cu
     cut = touches if keep_cut else np.zeros(count, bool)
     long_width = ELONGATION * widths[middle]
     drop = (extent < long_width) & (extent < ROUND * side) & ~cut
+    if whitened is not None:
+        white = np.bincount(labels.ravel(), weights=(whitened & mask).ravel(), minlength=count)
+        drop &= white >= WHITENED_SHARE * stats[:, cv2.CC_STAT_AREA]
     drop[0] = False
     # Only whole parts are measured for straight sides (a cut one's rows are cut too), and none smaller
     # than a tape is wide: neither a dash nor a stub is that small.
@@ -218,9 +239,10 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
     widths = reach.widths
     threshold = params.contrast_min_distance
 
-    across = _band_mask(lab, reach.left(floor), reach.right(floor), threshold)
+    left, right = reach.left(floor), reach.right(floor)
+    across = _band_mask(lab, left, right, threshold)
     along = _band_mask(lab, floor[reach.above], floor[reach.below], threshold)
-    kept = _not_glare(across | along, across, widths, params.contrast_keep_cut)
+    kept = _not_glare(across | along, across, widths, params.contrast_keep_cut, _whitened(lab, left, right))
     across &= kept
     along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
