@@ -95,15 +95,26 @@ def _gap_limits(step: float, width: int, params: HoughParams) -> tuple[float, fl
     return -max(step, params.vp_tolerance * width), params.vp_tolerance * width
 
 
+def _in_band(line: Line, band: tuple[float, float]) -> bool:
+    """A refitted line still in its side's angle band. The refit settles on the line's own pixels: a
+    light's streak in a glossy floor, vertical in the image, is voted for at the band's steep edge
+    and settles outside it."""
+    low, high = band
+    return low <= line.angle_deg() <= high
+
+
 def _still_a_pair(
-    left: Line, right: Line, width: int, y_h: float, y_b: float, step: float, params: HoughParams
+    left: Line, right: Line, width: int, y_h: float, y_b: float, step: float, params: HoughParams, y_top: float
 ) -> bool:
-    """The width, straddle and shared-vanishing-point checks, on refitted lines.
+    """The width, straddle and shared-vanishing-point checks, on refitted lines, and the two lines
+    apart at the ROI's top row ``y_top``.
 
     The refit lets each line settle on its own pixels; one that slid onto a car's edge or a kerb no
     longer meets its partner near the horizon, and the pair is not a lane any more. Two grid steps of
     slack: a line of sparse dots is refitted with a shakier slope, which swings it at the horizon.
     """
+    if not (_in_band(left, params.left_band_deg) and _in_band(right, params.right_band_deg)):
+        return False
     xl, xr = left.x_at(y_b), right.x_at(y_b)
     lane = xr - xl
     if not (math.isfinite(lane) and params.lane_width_range[0] * width <= lane <= params.lane_width_range[1] * width):
@@ -111,6 +122,12 @@ def _still_a_pair(
     low, high = _gap_limits(step, width, params)
     gap = right.x_at(y_h) - left.x_at(y_h)
     if not (math.isfinite(gap) and low - 2 * step <= gap <= high + 2 * step):
+        return False
+    # A loose vp_tolerance lets the lines meet below the horizon; lanes that cross inside the ROI,
+    # in front of the car, are not a lane (a flat line across the frame taken for one side). With a
+    # shared vanishing point the gap above bounds that already, and a road camera's ROI may reach up
+    # to where its lanes meet.
+    if params.vp_tolerance > _SHARED_VP and not right.x_at(y_top) - left.x_at(y_top) > 0:
         return False
     return not params.straddle or (xl < 0.5 * width < xr)
 
@@ -247,7 +264,7 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
                 (not left_pinned and sl[i] < min_votes and sl[i] < sr[j])
                 or (not right_pinned and sr[j] < min_votes and sr[j] <= sl[i])
             )
-            if not weak_unpinned and _still_a_pair(left, right, width, y_h, y_b, step, params):
+            if not weak_unpinned and _still_a_pair(left, right, width, y_h, y_b, step, params, rows[0]):
                 bent_l = _curved(xs, ys, left, rows, y_h, tol, width, params)
                 bent_r = _curved(xs, ys, right, rows, y_h, tol, width, params)
                 if bent_l is not None and bent_r is not None and _curves_a_pair(bent_l, bent_r, rows, width, params):
@@ -262,6 +279,9 @@ def vote_pair(edges: np.ndarray, params: HoughParams, roi_top: int | None = None
         return empty
     side_score = score_l if best_l >= best_r else score_r
     v, b = np.unravel_index(int(np.argmax(side_score)), side_score.shape)
-    line = _curved(xs, ys, line_to(float(vps[v]), float(centres[b]))[0], rows, y_h, tol, width, params)
+    refitted = line_to(float(vps[v]), float(centres[b]))[0]
+    if not _in_band(refitted, params.left_band_deg if best_l >= best_r else params.right_band_deg):
+        return empty
+    line = _curved(xs, ys, refitted, rows, y_h, tol, width, params)
     votes = int(round(side_score[v, b]))
     return PairResult(line, None, votes, 0) if best_l >= best_r else PairResult(None, line, 0, votes)
