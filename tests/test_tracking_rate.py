@@ -69,8 +69,9 @@ def test_the_interval_is_the_only_change_at_the_reference_rate() -> None:
 
 
 def _after_predicted_frames(interval: float, fps: float) -> SideStatus:
-    """A road held for 2 s at ``fps``; the left lane unseen for 4 frames; then seen 55 px off."""
-    t = LaneTracker(default_params(), W, H, TOP)
+    """A road held for 2 s at ``fps``; the left lane unseen for 4 frames; then seen 55 px off. The lane's
+    own gate alone decides (the lane-width check, which would also reject a lane this much narrower, is off)."""
+    t = LaneTracker(dataclasses.replace(default_params(), lane_width_tolerance=0.0), W, H, TOP)
     left, right = road(160.0)
     for _ in range(int(2 * fps)):
         t.update(left, right, interval)

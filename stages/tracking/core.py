@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,6 +156,30 @@ class LaneTracker:
             return right - 0.5 * self.lane_width
         return None
 
+    def _keeps_lane_width(self, detection: Line, other: LaneTrack, is_left: bool, interval: float) -> bool:
+        """A detection gives, with the other side's prediction for this frame, a lane width at the ROI's
+        top within ``lane_width_tolerance`` of the recent one (a factor either way).
+
+        A wrong detection (a line across the floor, a reflection, the far tape of a turn) that passes
+        its own lane's gate at 6 fps, where the gate is wide, narrows or widens the lane beside a lane
+        still in place, and the car steers at the false lane's middle. It is checked against the other
+        side's prediction, not its detection, so that of a pair only the side that jumped is gated out.
+        Only beside a side that would be predicted for at most ``predicted_side_frames`` frames with
+        this one: on the real tape video, whose wide lens bends the lane's width in turns, checking
+        beside older predictions lost 5 of 28 tracked frames, and checking track restarts too lost 1.
+        Before a width is known nothing is checked.
+        """
+        tolerance = self.params.lane_width_tolerance
+        if tolerance <= 0 or self.lane_width is None or other.misses + 1 > self.params.predicted_side_frames:
+            return True
+        predicted = other.predicted_line(interval)
+        if predicted is None:
+            return True
+        x, x_other = detection.x_at(self.roi_top), predicted.x_at(self.roi_top)
+        implied = (x_other - x) if is_left else (x - x_other)
+        ratio = implied / self.lane_width
+        return math.isfinite(ratio) and 1.0 / (1.0 + tolerance) <= ratio <= 1.0 + tolerance
+
     def _update_lane_width(self) -> None:
         if self.left.line is None or self.right.line is None:
             return
@@ -179,8 +204,11 @@ class LaneTracker:
     def update(self, left: Line | None, right: Line | None, interval: float = 1.0) -> TrackOutput:
         """Advance one frame with this frame's detected lanes (None for a side not detected);
         ``interval``: the time since the last frame, in frames at ``noise_reference_fps``."""
-        left_status = self.left.step(left, interval)
-        right_status = self.right.step(right, interval)
+        # Both sides are checked against the other's prediction before either side steps.
+        left_vetoed = left is not None and not self._keeps_lane_width(left, self.right, True, interval)
+        right_vetoed = right is not None and not self._keeps_lane_width(right, self.left, False, interval)
+        left_status = self.left.step(left, interval, vetoed=left_vetoed)
+        right_status = self.right.step(right, interval, vetoed=right_vetoed)
         left_measured = left_status is SideStatus.MEASURED
         right_measured = right_status is SideStatus.MEASURED
         if left_measured and right_measured:

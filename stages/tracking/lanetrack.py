@@ -200,6 +200,14 @@ class LaneTrack:
             return np.array([-z[0], z[1] + math.pi])
         return z
 
+    def predicted_line(self, interval: float = 1.0) -> Line | None:
+        """Where this frame's prediction puts the lane, ``interval`` after the last frame, without
+        stepping the filter (None while the track is not active); the chord, without the bow."""
+        if not self.active:
+            return None
+        state = cv_transition(2, interval) @ self._kf.x[:, 0]
+        return _line_of(float(state[0]), float(state[1]), self._pivot)
+
     def _state_line(self) -> Line | None:
         """The filter's line, or None once it has left the frame by more than a frame's width."""
         line = _line_of(float(self._kf.x[0, 0]), float(self._kf.x[1, 0]), self._pivot)
@@ -259,9 +267,10 @@ class LaneTrack:
         top, bottom = self._rows
         return Curve.from_rows(line.x_at(top), line.x_at(bottom), self._bow, top, bottom)
 
-    def step(self, detection: Line | None, interval: float = 1.0) -> SideStatus:
+    def step(self, detection: Line | None, interval: float = 1.0, vetoed: bool = False) -> SideStatus:
         """Advance one frame with this frame's detection (None if the side was not detected);
-        ``interval``: the time since the last frame, in frames at ``noise_reference_fps``."""
+        ``interval``: the time since the last frame, in frames at ``noise_reference_fps``; ``vetoed``:
+        the detection failed a check beyond this lane's own gate (the lane width), and is gated out."""
         if not interval > 0.0:
             raise ValueError(f"interval must be > 0, got {interval}")
         bow = self._bow_of(detection)
@@ -277,7 +286,9 @@ class LaneTrack:
         self.restarted = False
 
         if self.active:
-            self.status = self._step_active(rows_x, interval)
+            self.status = self._step_active(None if vetoed else rows_x, interval)
+            if vetoed and rows_x is not None and self.status is SideStatus.PREDICTED:
+                self.status = SideStatus.REJECTED
             self._step_bow(self.status is SideStatus.MEASURED, bow, started=False, interval=interval)
             self._rejected_run = self._rejected_run + 1 if self.status is SideStatus.REJECTED else 0
             if min(self._rejected_run, self._agreeing) >= self._p.restart_after_rejected:

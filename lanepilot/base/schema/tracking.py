@@ -27,6 +27,7 @@ class TrackingParams:
     reacquire_tolerance_px: float = 16.0  # ours: how far apart consecutive detections may be to agree
     restart_after_rejected: int = 3  # ours: agreeing detections gated out in a row that restart a track
     lane_width_alpha: float = 0.2  # ours: weight of the newest width in the recent lane width (EMA)
+    lane_width_tolerance: float = 0.0  # ours: share a detection may change the lane width by (0: off)
     position_measurement_std_px: float = 4.0  # ours: position filter's measurement noise
     position_accel_std_px: float = 1.0  # ours: position filter's acceleration noise per frame^2
     bow_process_std_px: float = 8.0  # ours: how much a curved lane's bow may change a frame (random walk)
@@ -58,5 +59,7 @@ class TrackingParams:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0.0 <= self.predicted_speed_keep <= 1.0:
             raise ValueError(f"predicted_speed_keep must be in [0, 1], got {self.predicted_speed_keep}")
+        if self.lane_width_tolerance < 0.0:
+            raise ValueError(f"lane_width_tolerance must be >= 0 (0: off), got {self.lane_width_tolerance}")
         if not 0.0 < self.lane_width_alpha <= 1.0:
             raise ValueError(f"lane_width_alpha must be in (0, 1], got {self.lane_width_alpha}")
