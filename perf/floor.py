@@ -54,7 +54,7 @@ def _pub(endpoint: str, rate: float, seconds: float, size: int) -> None:
 
     with open_stage_session(BusConfig(topology="peer", router_endpoint=endpoint)) as session:
         publisher = session.declare_publisher(KEY, congestion_control=zenoh.CongestionControl.DROP, express=True)
-        publish_paced(publisher.put, rate, seconds, size)
+        publish_paced(publisher.put, rate, seconds, size, ready=lambda: publisher.matching_status.matching)
 
 
 def measure(cpus: str, endpoint: str, size: int, seconds: float) -> Floor:

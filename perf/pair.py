@@ -27,6 +27,8 @@ STAMP = struct.Struct("<q")
 SETTLE_S = 1.5
 """The publisher's wait before its first message (Zenoh's discovery; the same for the socket)."""
 RATE_HZ = 30.0
+MATCH_TIMEOUT_S = 10.0
+"""How much longer than ``SETTLE_S`` a publisher waits for its subscriber (discovery on a loaded machine)."""
 WINDOW_MARGIN_S = 0.3
 """The CPU window opens this long after the settling and closes as long before the last message."""
 
@@ -83,10 +85,15 @@ def measure(module: str, cpus: str, endpoint: str, size: int, seconds: float, ra
                  float(result["p50"]), int(result["received"]), rate, seconds)
 
 
-def publish_paced(send: Callable[[bytes], object], rate: float, seconds: float, size: int) -> int:
-    """After ``SETTLE_S``, send a stamped ``size``-byte payload every ``1 / rate`` s for ``seconds`` (a late
-    message is sent at once, so the count stays ``rate * seconds``); returns how many were sent."""
-    time.sleep(SETTLE_S)
+def publish_paced(send: Callable[[bytes], object], rate: float, seconds: float, size: int,
+                  ready: Callable[[], bool] | None = None) -> int:
+    """``SETTLE_S`` after the start, and once ``ready()`` (a subscriber matched) if given, send a stamped
+    ``size``-byte payload every ``1 / rate`` s for ``seconds`` (a late message is sent at once, so the
+    count stays ``rate * seconds``); returns how many were sent."""
+    settle_end = time.monotonic() + SETTLE_S
+    while ready is not None and not ready() and time.monotonic() < settle_end + MATCH_TIMEOUT_S:
+        time.sleep(0.01)
+    time.sleep(max(0.0, settle_end - time.monotonic()))
     body = bytes(max(0, size - STAMP.size))
     start = time.monotonic()
     sent = 0
