@@ -141,7 +141,8 @@ def _flat_sided(across: np.ndarray, tape: np.ndarray) -> bool:
 
 
 def _whitened(lab: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """Pixels lighter than the floor on their two sides by more than their hue differs from it.
+    """Whether each pixel (rows of Lab values and of its two side samples) is lighter than the floor on
+    its two sides by more than its hue differs from it.
 
     A light mirrored in the floor adds the light's white to the floor's colour: it brightens and
     desaturates, and its hue moves less than its lightness. Tape, worn or not, is of another colour
@@ -150,15 +151,15 @@ def _whitened(lab: np.ndarray, first: np.ndarray, second: np.ndarray) -> np.ndar
     """
     side = (first.astype(np.int16) + second.astype(np.int16)) // 2
     diff = lab.astype(np.int16) - side
-    hue = np.abs(diff[:, :, 1]) + np.abs(diff[:, :, 2])
-    return diff[:, :, 0] > hue
+    hue = np.abs(diff[:, 1]) + np.abs(diff[:, 2])
+    return diff[:, 0] > hue
 
 
 def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cut: bool = True,
-               whitened: np.ndarray | None = None) -> np.ndarray:
+               colours: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """``mask`` without its glare: connected parts no longer than ``ELONGATION`` tape widths (at their
     middle row), about as long one way as the other (``ROUND``), whole in the frame, and (given
-    ``whitened``) mostly whitened pixels (``_whitened``).
+    ``colours``: the Lab image and its two side samples) of mostly whitened pixels (``_whitened``).
 
     A light's reflection in a glossy floor is a round spot about a tape wide: it passes the band test
     across and down alike. Tape, even a worn stub of it, is a band: longer than a tape is wide, or at
@@ -180,10 +181,13 @@ def _not_glare(mask: np.ndarray, across: np.ndarray, widths: np.ndarray, keep_cu
     cut = touches if keep_cut else np.zeros(count, bool)
     long_width = ELONGATION * widths[middle]
     drop = (extent < long_width) & (extent < ROUND * side) & ~cut
-    if whitened is not None:
-        white = np.bincount(labels.ravel(), weights=(whitened & mask).ravel(), minlength=count)
-        drop &= white >= WHITENED_SHARE * stats[:, cv2.CC_STAT_AREA]
     drop[0] = False
+    if colours is not None and drop.any():
+        # Judged on the candidates' pixels only: a few hundred, not the whole map.
+        ys, xs = np.nonzero(drop[labels])
+        white = _whitened(*(c[ys, xs] for c in colours))
+        counts = np.bincount(labels[ys, xs], weights=white, minlength=count)
+        drop &= counts >= WHITENED_SHARE * stats[:, cv2.CC_STAT_AREA]
     # Only whole parts are measured for straight sides (a cut one's rows are cut too), and none smaller
     # than a tape is wide: neither a dash nor a stub is that small.
     for part in np.flatnonzero(drop & ~touches & (extent >= widths[middle])):
@@ -242,7 +246,7 @@ def contrast_lines(band: np.ndarray, top: int, height: int, params: PreprocessPa
     left, right = reach.left(floor), reach.right(floor)
     across = _band_mask(lab, left, right, threshold)
     along = _band_mask(lab, floor[reach.above], floor[reach.below], threshold)
-    kept = _not_glare(across | along, across, widths, params.contrast_keep_cut, _whitened(lab, left, right))
+    kept = _not_glare(across | along, across, widths, params.contrast_keep_cut, (lab, left, right))
     across &= kept
     along &= kept
     low = np.maximum(params.line_min_width_px, MIN_WIDTH_SHARE * widths)
